@@ -1,51 +1,35 @@
-"""Swarm controllers behind one interface: CoCo and the baselines of SPEC §8.
+"""Swarm controllers behind one interface (:class:`Controller`), found through
+:data:`REGISTRY`: CoCo and the baselines of SPEC §8.
 
-:func:`make_controller` builds the controller a scenario names; :data:`REGISTRY` maps names to
-factories ``f(scenario) -> Controller``, and :func:`register` adds a user's own.
+A controller of your own subclasses :class:`Controller` and is named in a scenario (or with
+``coco run --controller``) as ``package.module:Class``, registered with :func:`register`, or
+published by an installed package under the ``cocogames.controllers`` entry-point group.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from cocogames.config.plugins import Registry
 
 from .base import Controller, Decision, Observation
 
-__all__ = ["Controller", "Decision", "Observation", "REGISTRY", "CONTROLLER_NAMES",
-           "make_controller", "register"]
+__all__ = ["Controller", "Decision", "Observation", "REGISTRY", "make_controller", "register"]
+
+#: the controllers; names resolve to classes with ``from_scenario`` (or factories)
+REGISTRY = Registry("controller", "scenario.controller", "cocogames.controllers", {
+    "coco": "cocogames.controllers.coco:CocoController",
+    "disk": "cocogames.controllers.coco:DiskController",
+    "adaptive": "cocogames.controllers.adaptive:AdaptiveController",
+    "lloyd": "cocogames.controllers.adaptive:LloydController",
+})
 
 
-def _coco(scenario):
-    from .coco import CocoController
-    return CocoController.from_scenario(scenario)
-
-
-def _disk(scenario):
-    from .coco import CocoController
-    return CocoController.from_scenario(scenario, disk=True)
-
-
-def _adaptive(scenario):
-    from .adaptive import AdaptiveController
-    return AdaptiveController.from_scenario(scenario)
-
-
-def _lloyd(scenario):
-    from .adaptive import LloydController
-    return LloydController.from_scenario(scenario)
-
-
-REGISTRY: dict[str, Callable] = {"coco": _coco, "disk": _disk, "adaptive": _adaptive,
-                               "lloyd": _lloyd}
-CONTROLLER_NAMES = tuple(REGISTRY)
-
-
-def register(name: str, factory: Callable) -> None:
-    """Make ``factory(scenario) -> Controller`` available under ``name``."""
-    global CONTROLLER_NAMES
-    REGISTRY[name] = factory
-    CONTROLLER_NAMES = tuple(REGISTRY)
+def register(name: str, controller) -> None:
+    """Make ``controller`` (a :class:`Controller` subclass or a factory ``f(scenario)``)
+    available under ``name`` in this process (and, through
+    :func:`cocogames.config.plugins.snapshot`, in the worker processes it starts)."""
+    REGISTRY.register(name, controller)
 
 
 def make_controller(scenario) -> Controller:
-    """The controller named by ``scenario.controller``, configured from the scenario."""
-    return REGISTRY[scenario.controller](scenario)
+    """The controller ``scenario.controller`` names, configured from the scenario."""
+    return REGISTRY.build(scenario.controller, scenario)

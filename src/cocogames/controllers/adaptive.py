@@ -43,11 +43,13 @@ import time
 
 import numpy as np
 
-from .. import coverage_control as cc
-from ..scenarios import AdaptiveParams
+from cocogames.models import coverage_control as cc
+from cocogames.config import AdaptiveParams, Scenario
 from .base import Controller, Decision, Observation
 
 __all__ = ["AdaptiveController", "LloydController"]
+
+_DEFAULT_DT = Scenario.__dataclass_fields__["dt"].default  # the scenario's integration step
 
 
 def _true_density(roi, q: np.ndarray) -> np.ndarray:
@@ -79,7 +81,7 @@ class LloydController(Controller):
 
     name = "lloyd"
 
-    def __init__(self, gain: float = 1.0):
+    def __init__(self, gain: float = AdaptiveParams().gain):
         AdaptiveParams(gain=gain)  # the one validation of the gain
         self.gain = float(gain)
         self.centroids: np.ndarray | None = None
@@ -113,7 +115,7 @@ class AdaptiveController(Controller):
     Parameters
     ----------
     params : AdaptiveParams
-        Gains and basis (units in :class:`~cocogames.scenarios.AdaptiveParams`).
+        Gains and basis (units in :class:`~cocogames.config.AdaptiveParams`).
     dt : float
         Sub-step of the adaptation law within a stage, s (the scenario's ``dt``).
 
@@ -129,8 +131,9 @@ class AdaptiveController(Controller):
 
     name = "adaptive"
 
-    def __init__(self, params: AdaptiveParams | None = None, dt: float = 0.1):
+    def __init__(self, params: AdaptiveParams | None = None, dt: float | None = None):
         self.params = params if params is not None else AdaptiveParams()
+        dt = _DEFAULT_DT if dt is None else dt
         if not (dt > 0):
             raise ValueError(f"dt must be > 0 s, got {dt}")
         self.dt = float(dt)

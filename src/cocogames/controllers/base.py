@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from ..roi import Roi
+from cocogames.models.dynamics import predict
+from cocogames.models.roi import Roi
 
 __all__ = ["Controller", "Decision", "Observation"]
 
@@ -38,7 +39,7 @@ class Observation:
         Positions (m) and velocities (m/s) of the UAVs.
     roi : Roi
         The region of interest built from the UEs' current positions.
-    hops : ``[n, n]`` float
+    hop_counts : ``[n, n]`` float
         Routing-table hop counts from the network backend (``inf`` = no route).
     tau : float
         Stage period, s.
@@ -50,7 +51,7 @@ class Observation:
     uav_pos: np.ndarray
     uav_vel: np.ndarray
     roi: Roi
-    hops: np.ndarray
+    hop_counts: np.ndarray
     tau: float
     v_max: float
 
@@ -72,6 +73,13 @@ class Decision:
     planned_pos : ``[n, 3]``
         Where the controller expects each UAV after the stage (metres); the payoff metric is
         evaluated there.
+    hop_counts : ``[n, n]`` float or None
+        The hop counts the controller's neighbourhoods came from (the routing view, or the
+        disk graph of the ``disk`` baseline); None for a controller that plays no game, whose
+        decision is then scored over the observed routing view.
+    hop_limit : int or None
+        k of those neighbourhoods (``N_i = {j : hop_counts[i, j] <= k}``); None = the
+        scenario's ``game.hop_limit``.
     info : dict
         Solver diagnostics for the metrics table (``sweeps``, ``converged``, ``residual``,
         ``best_response_gap``, ``coverage_time_s``, ``mean_field_time_s``); missing keys are
@@ -81,29 +89,47 @@ class Decision:
     kind: str
     command: np.ndarray
     planned_pos: np.ndarray
+    hop_counts: np.ndarray | None = None
+    hop_limit: int | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def accelerations(cls, accel: np.ndarray, obs: Observation, **info) -> "Decision":
+    def accelerations(cls, accel: np.ndarray, obs: Observation, *,
+                      hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
+                      **info) -> "Decision":
         """Hold accelerations ``[n, 2]`` for the stage; planned = the unclipped prediction."""
-        from ..dynamics import predict
         accel = np.asarray(accel, dtype=float)
         planned, _ = predict(obs.uav_pos, obs.uav_vel, accel, obs.tau)
-        return cls("acceleration", accel, planned, dict(info))
+        return cls("acceleration", accel, planned, hop_counts, hop_limit, dict(info))
 
     @classmethod
-    def velocities(cls, vel: np.ndarray, obs: Observation, **info) -> "Decision":
+    def velocities(cls, vel: np.ndarray, obs: Observation, *,
+                   hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
+                   **info) -> "Decision":
         """Hold velocities ``[n, 2]`` (clipped to ``v_max``) for the stage."""
         u = np.clip(np.asarray(vel, dtype=float), -obs.v_max, obs.v_max)
         planned = np.array(obs.uav_pos, dtype=float)
         planned[:, :2] += u * obs.tau
-        return cls("velocity", u, planned, dict(info))
+        return cls("velocity", u, planned, hop_counts, hop_limit, dict(info))
 
 
 class Controller(ABC):
-    """Base class of swarm controllers. Subclasses set ``name`` and implement :meth:`act`."""
+    """Base class of swarm controllers. Subclasses set ``name`` and implement :meth:`act`.
+
+    ``Controller()`` with no arguments must behave as in the default scenario;
+    :meth:`from_scenario` configures one from a scenario (the default calls ``cls()``).
+    Before the first stage the simulator sets :attr:`rng`, the run's controller stream: draw
+    every random number from it, so that runs repeat and nothing else's draws shift.
+    """
 
     name: str = ""
+    #: the run's controller random stream (set by the simulator before :meth:`reset`)
+    rng: np.random.Generator | None = None
+
+    @classmethod
+    def from_scenario(cls, scenario) -> "Controller":
+        """The controller configured from ``scenario`` (default: ``cls()``)."""
+        return cls()
 
     def reset(self, n_uavs: int, seed: int) -> None:
         """Called once before the first stage of a run (override to set up state)."""

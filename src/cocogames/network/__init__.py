@@ -1,54 +1,48 @@
-"""Network models behind one small interface (:class:`NetworkBackend`).
+"""Network models behind one small interface (:class:`NetworkBackend`), found through
+:data:`REGISTRY`.
 
 ``analytic`` (default) is embedded; ``ns3`` drives a packet-level NS-3 simulation with OLSR and
-needs the ``cocogames[ns3]`` extra.
+needs the ``cocogames[ns3]`` extra. A backend of your own subclasses :class:`NetworkBackend`
+and is named in a scenario as ``package.module:Class``, registered with :func:`register`, or
+published by an installed package under the ``cocogames.backends`` entry-point group.
 """
 
 from __future__ import annotations
 
-from ..channel import ChannelParams
-from .analytic import AnalyticBackend, hop_matrix, link_graph
-from .base import NetworkBackend, NetworkState, hops_from_adjacency
+from cocogames.config.plugins import PluginUnavailable, Registry
+from cocogames.models.graph import hop_counts_from_links
 
-__all__ = ["AnalyticBackend", "BACKENDS", "NetworkBackend", "NetworkState", "hop_matrix",
-           "hops_from_adjacency", "link_graph", "make_backend", "backend_options", "BackendUnavailable"]
+from .analytic import AnalyticBackend, faded_hop_counts, link_graph
+from .base import NetworkBackend, NetworkState
 
-BACKENDS = ("analytic", "ns3")
+__all__ = ["AnalyticBackend", "NetworkBackend", "NetworkState", "REGISTRY", "BackendUnavailable",
+           "faded_hop_counts", "hop_counts_from_links", "link_graph", "make_backend", "register"]
 
+#: the network backends; names resolve to classes with ``from_scenario``
+REGISTRY = Registry("network backend", "scenario.backend", "cocogames.backends", {
+    "analytic": "cocogames.network.analytic:AnalyticBackend",
+    "ns3": "cocogames.network.ns3:Ns3Backend",
+}, extras={"ns3": "ns3"})
 
-class BackendUnavailable(RuntimeError):
-    """A backend was asked for whose optional dependency is not installed."""
-
-
-def backend_options(scenario) -> dict:
-    """Backend-specific options a scenario carries, as keywords for :func:`make_backend`."""
-    import dataclasses
-    if scenario.backend == "ns3" and hasattr(scenario, "ns3"):
-        return dataclasses.asdict(scenario.ns3)
-    return dataclasses.asdict(scenario.network)
+#: a backend whose optional dependency is missing (kept for code that caught it by this name)
+BackendUnavailable = PluginUnavailable
 
 
-def make_backend(name: str, n_uavs: int, channel: ChannelParams, seed: int,
-                 stage_period: float = 1.0, **options) -> NetworkBackend:
-    """Create the named backend for one run.
+def register(name: str, backend) -> None:
+    """Make ``backend`` (a :class:`NetworkBackend` subclass or ``f(scenario)``) available under
+    ``name`` in this process."""
+    REGISTRY.register(name, backend)
+
+
+def make_backend(scenario) -> NetworkBackend:
+    """The backend ``scenario.backend`` names, built for one run of the scenario.
 
     Raises
     ------
-    BackendUnavailable
-        For ``"ns3"`` when NS-3's Python bindings (the ``cocogames[ns3]`` extra) are missing; the
-        message is one line with the install command.
-    ValueError
-        For an unknown name.
+    PluginUnavailable
+        For ``"ns3"`` when NS-3's Python bindings (the ``cocogames[ns3]`` extra) are missing;
+        the message is one line with the install command.
+    ConfigError
+        For an unknown name (the message lists the known ones).
     """
-    if name == "analytic":
-        return AnalyticBackend(n_uavs, channel, seed, stage_period, **options)
-    if name == "ns3":
-        try:
-            from .ns3 import Ns3Backend
-        except ImportError as exc:  # the extra is missing
-            raise BackendUnavailable(
-                f"the ns3 backend needs NS-3's Python bindings ({exc}); install them with: "
-                "pip install 'cocogames[ns3]'"
-            ) from exc
-        return Ns3Backend(n_uavs, channel, seed, stage_period, **options)
-    raise ValueError(f"unknown network backend {name!r}; choose one of {', '.join(BACKENDS)}")
+    return REGISTRY.build(scenario.backend, scenario)

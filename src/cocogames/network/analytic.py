@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm, sample_fading_db, \
-    sample_link_fading_db
-from .base import NetworkBackend, NetworkState, hops_from_adjacency
+from cocogames.config.sections import NetworkParams
+from cocogames.config.streams import METRIC_STREAM, NETWORK_STREAM, stream
+from cocogames.models.channel import (DEFAULT_CHANNEL, ChannelParams, rss_between_dbm,
+                                      sample_fading_db, sample_link_fading_db)
+from cocogames.models.graph import hop_counts_from_links
 
-__all__ = ["AnalyticBackend", "hop_matrix", "link_graph"]
+from .base import NetworkBackend, NetworkState
+
+__all__ = ["AnalyticBackend", "faded_hop_counts", "link_graph"]
 
 
 def link_graph(uav_pos: np.ndarray, fading_db: np.ndarray | None = None,
@@ -37,7 +41,7 @@ def link_graph(uav_pos: np.ndarray, fading_db: np.ndarray | None = None,
     return links
 
 
-def hop_matrix(uav_positions, rng: np.random.Generator | None = None,
+def faded_hop_counts(uav_positions, rng: np.random.Generator | None = None,
                channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
     """Hop counts over one faded realisation of the UAV link graph.
 
@@ -56,19 +60,22 @@ def hop_matrix(uav_positions, rng: np.random.Generator | None = None,
     fading = None
     if rng is not None and channel.fading:
         fading = sample_link_fading_db(rng, pos.shape[0], channel)
-    return hops_from_adjacency(link_graph(pos, fading, channel))
+    return hop_counts_from_links(link_graph(pos, fading, channel))
 
 
 class AnalyticBackend(NetworkBackend):
-    """Instantaneous routing over sampled faded links (no protocol delay)."""
+    """Routing over sampled faded links (no protocol delay), each link kept ``link_hold`` s
+    after it was last heard (the ``[network]`` section; default: :class:`NetworkParams`)."""
 
     name = "analytic"
+    options_section = "network"
 
-    def __init__(self, n_uavs: int, channel: ChannelParams, seed: int, stage_period: float = 1.0,
-                 link_hold: float = 0.0):
+    def __init__(self, n_uavs: int, channel: ChannelParams = DEFAULT_CHANNEL, seed: int = 0,
+                 stage_period: float = 1.0, link_hold: float | None = None):
         super().__init__(n_uavs, channel, seed, stage_period)
-        self._rng = np.random.default_rng([self.seed, 0x6E6574])  # "net" stream
-        self.link_hold = float(link_hold)
+        self._rng = stream(self.seed, NETWORK_STREAM)
+        self._metric_rng = stream(self.seed, METRIC_STREAM)
+        self.link_hold = float(NetworkParams().link_hold if link_hold is None else link_hold)
         self._last_heard = np.full((self.n_uavs, self.n_uavs), -np.inf)
 
     def step(self, uav_pos: np.ndarray, t: float) -> NetworkState:
@@ -78,9 +85,9 @@ class AnalyticBackend(NetworkBackend):
         self._last_heard[links] = t
         routed = (t - self._last_heard) <= self.link_hold + 1e-9
         np.fill_diagonal(routed, False)
-        return NetworkState(hops=hops_from_adjacency(routed), links=links)
+        return NetworkState(hop_counts=hop_counts_from_links(routed), links=links)
 
     def ue_rss_faded_dbm(self, uav_pos: np.ndarray, ue_pos: np.ndarray) -> np.ndarray:
         rss = rss_between_dbm(np.asarray(ue_pos)[:, None, :], np.asarray(uav_pos)[None, :, :],
                               self.channel)
-        return rss + sample_fading_db(self._rng, rss.shape, self.channel)
+        return rss + sample_fading_db(self._metric_rng, rss.shape, self.channel)

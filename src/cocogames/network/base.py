@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 
-from ..channel import ChannelParams
+from cocogames.models.channel import ChannelParams
 
-__all__ = ["NetworkBackend", "NetworkState", "hops_from_adjacency"]
+__all__ = ["NetworkBackend", "NetworkState"]
 
 
 @dataclass(frozen=True)
@@ -20,31 +19,15 @@ class NetworkState:
 
     Attributes
     ----------
-    hops : numpy.ndarray, ``[n, n]`` float
-        ``hops[i, j]`` is the hop count of i's route to j (i's routing table); 0 on the
+    hop_counts : numpy.ndarray, ``[n, n]`` float
+        ``hop_counts[i, j]`` is the hop count of i's route to j (i's routing table); 0 on the
         diagonal, ``inf`` where i has no route. Need not be symmetric.
     links : numpy.ndarray, ``[n, n]`` bool
         The instantaneous one-hop link graph (symmetric), used for plots and staleness checks.
     """
 
-    hops: np.ndarray
+    hop_counts: np.ndarray
     links: np.ndarray
-
-
-def hops_from_adjacency(links: np.ndarray) -> np.ndarray:
-    """Shortest-hop counts over an undirected link graph.
-
-    Parameters
-    ----------
-    links : ``[n, n]`` bool, symmetric
-
-    Returns
-    -------
-    ``[n, n]`` float: hop counts, 0 on the diagonal, ``inf`` where unreachable.
-    """
-    links = np.asarray(links, dtype=bool)
-    return shortest_path(csr_matrix(links.astype(np.int8)), method="D", directed=False,
-                         unweighted=True)
 
 
 class NetworkBackend(ABC):
@@ -57,12 +40,23 @@ class NetworkBackend(ABC):
 
     #: name used in scenario files and on the command line
     name: str = ""
+    #: the scenario section whose fields are this backend's keyword options (None: none)
+    options_section: str | None = None
 
     def __init__(self, n_uavs: int, channel: ChannelParams, seed: int, stage_period: float = 1.0):
         self.n_uavs = int(n_uavs)
         self.channel = channel
         self.seed = int(seed)
         self.stage_period = float(stage_period)
+
+    @classmethod
+    def from_scenario(cls, scenario) -> "NetworkBackend":
+        """The backend for one run of ``scenario``: its swarm size, channel, seed, stage period
+        and the fields of its :attr:`options_section`."""
+        options = (dataclasses.asdict(getattr(scenario, cls.options_section))
+                   if cls.options_section else {})
+        return cls(scenario.swarm.n_uavs, scenario.channel, scenario.seed,
+                   scenario.stage_period, **options)
 
     @abstractmethod
     def step(self, uav_pos: np.ndarray, t: float) -> NetworkState:
@@ -72,7 +66,8 @@ class NetworkBackend(ABC):
     @abstractmethod
     def ue_rss_faded_dbm(self, uav_pos: np.ndarray, ue_pos: np.ndarray) -> np.ndarray:
         """One faded RSS draw for every UE-UAV pair, ``[m_ues, n_uavs]`` in dBm, at the current
-        stage (the evaluation metric ``avg_ue_rss_faded_dbm``)."""
+        stage (the evaluation metric ``avg_ue_rss_faded_dbm``). Its draws come from a stream of
+        their own: calling it, or not, never changes what :meth:`step` returns."""
 
     def close(self) -> None:
         """Release whatever the backend holds (processes, simulators)."""

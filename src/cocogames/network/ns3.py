@@ -48,8 +48,10 @@ import warnings
 
 import numpy as np
 
-from ..channel import ChannelParams
-from .base import NetworkBackend, NetworkState, hops_from_adjacency
+from cocogames.config.sections import DEFAULT_CHANNEL, ChannelParams, Ns3Params
+from cocogames.models.graph import hop_counts_from_links
+
+from .base import NetworkBackend, NetworkState
 
 __all__ = ["Ns3Backend", "import_ns", "staleness", "OLSR_DEFAULT_TIMERS", "MOTIONS"]
 
@@ -113,7 +115,6 @@ _ACTIVE: "Ns3Backend | None" = None  # NS-3 has one global simulator per process
 
 
 def _default(name: str):
-    from ..scenarios import Ns3Params
     return getattr(Ns3Params(), name)
 
 
@@ -148,8 +149,10 @@ class Ns3Backend(NetworkBackend):
     """
 
     name = "ns3"
+    options_section = "ns3"
 
-    def __init__(self, n_uavs: int, channel: ChannelParams, seed: int, stage_period: float = 1.0,
+    def __init__(self, n_uavs: int, channel: ChannelParams = DEFAULT_CHANNEL, seed: int = 0,
+                 stage_period: float = 1.0,
                  *, hello_interval: float | None = None, tc_interval: float | None = None,
                  warmup: float | None = None, motion: str | None = None):
         self._closed = True  # until the simulation is built
@@ -259,6 +262,8 @@ class Ns3Backend(NetworkBackend):
         stream += stack.AssignStreams(self._nodes, stream)
         stream += olsr.AssignStreams(self._nodes, stream)  # OLSR's message jitter
         stream += self._eval_loss.AssignStreams(stream)
+        self._link_loss = self._loss_chain()  # link_graph's draws: a stream of their own too
+        stream += self._link_loss.AssignStreams(stream)
 
         self._mobility = [self._nodes.Get(i).GetObject[ns.ConstantVelocityMobilityModel]()
                           for i in range(n)]
@@ -297,7 +302,7 @@ class Ns3Backend(NetworkBackend):
         Returns
         -------
         NetworkState
-            ``hops`` ``[n, n]``: OLSR hop counts (0 on the diagonal, ``inf`` = no route);
+            ``hop_counts`` ``[n, n]``: OLSR hop counts (0 on the diagonal, ``inf`` = no route);
             ``links`` ``[n, n]`` bool: one symmetric draw per pair of the loss-model chain
             (see the module notes).
         """
@@ -321,28 +326,28 @@ class Ns3Backend(NetworkBackend):
             ns.Simulator.Stop(ns.Seconds(target - now))
             ns.Simulator.Run()
         self.last_run_wall_s = time.perf_counter() - start
-        return NetworkState(hops=self.olsr_hops(), links=self.link_graph(pos))
+        return NetworkState(hop_counts=self.olsr_hop_counts(), links=self.link_graph(pos))
 
-    def olsr_hops(self) -> np.ndarray:
+    def olsr_hop_counts(self) -> np.ndarray:
         """Every UAV's current OLSR routing table as a hop matrix.
 
         Returns
         -------
         ``[n, n]`` float
-            ``hops[i, j]`` = distance of i's entry for j's address; 0 on the diagonal, ``inf``
+            ``hop_counts[i, j]`` = distance of i's entry for j's address; 0 on the diagonal, ``inf``
             where i has no entry for j.
         """
         self._check_open()
         n = self.n_uavs
-        hops = np.full((n, n), np.inf)
-        np.fill_diagonal(hops, 0.0)
+        hop_counts = np.full((n, n), np.inf)
+        np.fill_diagonal(hop_counts, 0.0)
         index_of = self._index_of
         for i, proto in enumerate(self._olsr):
             for entry in proto.GetRoutingTableEntries():
                 j = index_of.get(entry.destAddr.Get())
                 if j is not None and j != i:
-                    hops[i, j] = entry.distance
-        return hops
+                    hop_counts[i, j] = entry.distance
+        return hop_counts
 
     def olsr_neighbours(self) -> np.ndarray:
         """OLSR's symmetric one-hop neighbour sets as a matrix.
@@ -357,17 +362,17 @@ class Ns3Backend(NetworkBackend):
         n = self.n_uavs
         nb = np.zeros((n, n), dtype=bool)
         for i, proto in enumerate(self._olsr):
-            for tup in proto.GetNeighbors():
-                j = self._index_of.get(tup.neighborMainAddr.Get())
+            for tup in proto.GetNeighbours():
+                j = self._index_of.get(tup.neighbourMainAddr.Get())
                 if j is not None and j != i and tup.status == tup.STATUS_SYM:
                     nb[i, j] = True
         return nb
 
-    def _rx_power_dbm(self, tx, rx) -> float:
+    def _rx_power_dbm(self, tx, rx, chain=None) -> float:
         self._probe_a.SetPosition(ns.Vector(*tx))
         self._probe_b.SetPosition(ns.Vector(*rx))
-        return self._eval_loss.CalcRxPower(self.channel.tx_power_dbm, self._probe_a,
-                                           self._probe_b)
+        chain = self._eval_loss if chain is None else chain
+        return chain.CalcRxPower(self.channel.tx_power_dbm, self._probe_a, self._probe_b)
 
     def link_graph(self, uav_pos: np.ndarray) -> np.ndarray:
         """One draw of the instantaneous UAV link graph from NS-3's loss-model chain.
@@ -388,7 +393,8 @@ class Ns3Backend(NetworkBackend):
         s = self.channel.sensitivity_dbm
         for i in range(n):
             for j in range(i + 1, n):
-                links[i, j] = links[j, i] = self._rx_power_dbm(pos[i], pos[j]) >= s
+                links[i, j] = links[j, i] = self._rx_power_dbm(pos[i], pos[j],
+                                                                self._link_loss) >= s
         return links
 
     def ue_rss_faded_dbm(self, uav_pos: np.ndarray, ue_pos: np.ndarray) -> np.ndarray:
@@ -419,7 +425,7 @@ class Ns3Backend(NetworkBackend):
         if self._closed:
             return
         self._closed = True
-        for name in ("_olsr", "_mobility", "_probe_a", "_probe_b", "_eval_loss", "_loss",
+        for name in ("_olsr", "_mobility", "_probe_a", "_probe_b", "_eval_loss", "_link_loss", "_loss",
                      "_chan", "_devices", "_nodes"):
             if hasattr(self, name):
                 delattr(self, name)
@@ -470,7 +476,7 @@ def staleness(n_uavs: int = 8, stages: int = 60, speed: float = 5.0, box: float 
     dict
         ``mismatch`` ``[stages]``: fraction of ordered pairs (i != j) whose OLSR hop count differs
         from BFS; ``wrong_neighbourhood`` ``[stages]``: fraction of ordered pairs whose
-        membership ``hops <= hop_limit`` differs; ``truth_change`` ``[stages]``: fraction of
+        membership ``hop_counts <= hop_limit`` differs; ``truth_change`` ``[stages]``: fraction of
         ordered pairs whose BFS hop count changed since the previous stage (what a table one
         full stage old would get wrong, for scale); ``ns3_wall_s`` ``[stages]``: wall time of
         ``Simulator::Run`` per stage (s); ``step_wall_s`` ``[stages]``: wall time of the whole
@@ -486,7 +492,7 @@ def staleness(n_uavs: int = 8, stages: int = 60, speed: float = 5.0, box: float 
     out = {k: np.empty(stages) for k in ("mismatch", "wrong_neighbourhood", "truth_change",
                                          "ns3_wall_s", "step_wall_s")}
     with Ns3Backend(n_uavs, channel, seed, stage_period, **options) as net:
-        previous = hops_from_adjacency(net.step(pos, 0.0).links)  # warm-up at the start
+        previous = hop_counts_from_links(net.step(pos, 0.0).links)  # warm-up at the start
         for s in range(stages):
             xy = pos[:, :2] + vel * stage_period
             for axis in range(2):  # bounce off the walls
@@ -499,10 +505,10 @@ def staleness(n_uavs: int = 8, stages: int = 60, speed: float = 5.0, box: float 
             state = net.step(pos, (s + 1) * stage_period)
             out["step_wall_s"][s] = time.perf_counter() - start
             out["ns3_wall_s"][s] = net.last_run_wall_s
-            truth = hops_from_adjacency(state.links)
-            out["mismatch"][s] = np.mean(state.hops[off] != truth[off])
+            truth = hop_counts_from_links(state.links)
+            out["mismatch"][s] = np.mean(state.hop_counts[off] != truth[off])
             out["wrong_neighbourhood"][s] = np.mean(
-                (state.hops[off] <= hop_limit) != (truth[off] <= hop_limit))
+                (state.hop_counts[off] <= hop_limit) != (truth[off] <= hop_limit))
             out["truth_change"][s] = np.mean(truth[off] != previous[off])
             previous = truth
     return out

@@ -1,5 +1,5 @@
-"""The fast stage-game solver: the same games and answers as :mod:`cocogames.game` +
-:func:`cocogames.solvers.mean_field`, computed with locality and compiled kernels.
+"""The fast stage-game solver: the same games and answers as :mod:`cocogames.game.stage` +
+:func:`cocogames.game.reference.mean_field`, computed with locality and compiled kernels.
 
 The reference path (``StageGame.build`` + ``mean_field``) evaluates every player's RSS field
 over every ROI cell and, in ``expected`` mode, sorts the support of the max over all neighbours
@@ -44,18 +44,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .channel import DEFAULT_CHANNEL, ChannelParams
-from .dynamics import acceleration_grid, feasible_actions
-from .game import candidate_points
-from .roi import Roi
-from .solvers import MeanFieldResult
+from cocogames.config.sections import ChannelParams
 
-__all__ = ["SwarmTables", "solve_local", "FastResult"]
+from .solver import LocalGame, SolverResult, StageSolver, StageTables
+
+__all__ = ["FastSolver", "FastStage", "solve_local"]
 
 #: side of the classification tiles, in cells
 TILE_CELLS = 4
-_EPS_D2 = 1e-9
-_FIXED_POINTS = True  # fixed mode: neighbours enter the bounds as their coasting points  # m², safety margin on squared-distance comparisons (about 1e-10 dB)
+_EPS_D2 = 1e-9  # m², safety margin on squared-distance comparisons (about 1e-10 dB)
 
 
 @njit(cache=True, nogil=True)
@@ -285,7 +282,7 @@ def _refine(p, x, y, ue_h, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx, 
 
 @njit(cache=True, nogil=True)
 def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx,
-               expected, t0, l0, nple, d0, qx, qy, qz, qrho):
+               expected, d0, qx, qy, qz, qrho):
     """The contested cells of every player: own candidates' distances, the neighbours that
     matter there and their candidates' distances (``expected``) or the nearest coasting
     neighbour (``fixed``). Distances are clamped to d0; :func:`_to_rss` turns them into dBm
@@ -319,7 +316,6 @@ def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, n
                 for i in range(m):
                     S += nfeas[keep[i, 0]] if expected else 1
     cstart = np.zeros(P + 1, dtype=np.int64)
-    ccell = np.empty(C, dtype=np.int64)
     cw = np.empty(C)
     ownv = np.empty((C, A))
     mcoast = np.full(C, np.inf)
@@ -339,7 +335,6 @@ def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, n
             x, y = cxy[r, 0], cxy[r, 1]
             m = _refine(p, x, y, ue_h, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx,
                         expected, d0, keep, qx, qy, qz, qrho)
-            ccell[c] = r
             cw[c] = w[r]
             for a in range(A):
                 ownv[c, a] = _dist(evalp, p, a, x, y, ue_h, d0)
@@ -363,7 +358,7 @@ def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, n
             sstart[c + 1] = s
             c += 1
     cstart[P] = c
-    return cstart, ccell, cw, ownv, mcoast, sstart, sval, snb, sact, sslot, nslot
+    return cstart, cw, ownv, mcoast, sstart, sval, snb, sact, sslot, nslot
 
 
 @njit(cache=True, nogil=True)
@@ -625,139 +620,105 @@ def _fixed_coverage(lin, cstart, cw, ownv, mcoast):
     return out
 
 
-@dataclass
-class SwarmTables:
-    """Per-stage, per-UAV data shared by every local game that contains the UAV.
+@dataclass(frozen=True)
+class FastStage:
+    """What :meth:`FastSolver.prepare` computes once per stage and every local game shares.
 
     Attributes
     ----------
-    accelerations : ``[A, 2]`` m/s²; coast_action : index of zero acceleration
-    candidates, velocities, eval_positions : ``[n, A, 3]`` (m, m/s, m), as in
-        :meth:`cocogames.game.StageGame.build`
-    feasible : ``[n, A]`` bool
+    tables : StageTables
     centres, radii : ``[n, 3]`` m, ``[n]`` m: a horizontal disc around each UAV's evaluated
         candidates (feasible ones and the coasting one), for the locality bounds
-    cells : ``[R, 2]`` m and weights ``[R]``: the ROI
+    cells : ``[R, 2]`` m, contiguous; weights : ``[R]``
+    tiles : the cells grouped into square tiles (:func:`_tiles`)
+    pairs, pair_id : the pairwise RSS tables ``[U, A, A]`` dBm of every UAV pair within the
+        hop limit (either way) and the id of each ordered pair's table (``-1``: none); a pair
+        sits in ~|N_i| local games, so its table is computed once here
     """
 
-    accelerations: np.ndarray
-    coast_action: int
-    candidates: np.ndarray
-    velocities: np.ndarray
-    eval_positions: np.ndarray
-    feasible: np.ndarray
+    tables: StageTables
     centres: np.ndarray
     radii: np.ndarray
     cells: np.ndarray
     weights: np.ndarray
-    effort: np.ndarray
-    ue_height: float
-    channel: ChannelParams
-    tiles: tuple = ()
+    tiles: tuple
     pairs: np.ndarray | None = None
     pair_id: np.ndarray | None = None
 
     @classmethod
-    def build(cls, uav_pos, uav_vel, roi: Roi, *, accelerations=None, tau: float = 1.0,
-              v_max: float = 5.0, settle: str = "none", effort_weight: float = 0.0,
-              a_brake: float | None = None, ue_height: float = 1.5,
-              channel: ChannelParams = DEFAULT_CHANNEL, hops=None, k: int = 3
-              ) -> "SwarmTables":
-        """The same predictions as :meth:`StageGame.build`, once for every UAV.
-
-        With ``hops`` (``[n, n]``), the pairwise RSS table of every UAV pair within ``k`` hops
-        (either way) is computed once here and shared by all the local games that contain
-        the pair (a pair within k hops sits in ~|N_i| games); without, each game computes
-        its own."""
-        pos = np.asarray(uav_pos, dtype=float)
-        vel = np.asarray(uav_vel, dtype=float)
-        accels = acceleration_grid() if accelerations is None else np.asarray(accelerations, float)
-        cand, vnext, evalp, coast = candidate_points(pos, vel, accels, tau, settle, a_brake)
-        feas = np.array([feasible_actions(v, accels, tau, v_max) for v in vel]).reshape(
-            pos.shape[0], len(accels))
-        use = feas.copy()
-        use[:, coast] = True
+    def build(cls, tables: StageTables, share_pairs: bool = True) -> "FastStage":
+        evalp = tables.eval_positions
+        use = tables.feasible.copy()
+        use[:, tables.coast_action] = True
         xy = evalp[..., :2]
         lo = np.where(use[..., None], xy, np.inf).min(axis=1)
         hi = np.where(use[..., None], xy, -np.inf).max(axis=1)
         centre = 0.5 * (lo + hi)
         rad = np.sqrt(np.where(use, ((xy - centre[:, None, :]) ** 2).sum(-1), 0.0).max(axis=1))
-        centres = np.column_stack([centre, pos[:, 2]])
-        effort = (effort_weight * np.einsum("ak,ak->a", accels, accels) if "effort" in settle
-                  else np.zeros(len(accels)))
+        centres = np.column_stack([centre, tables.candidates[:, 0, 2]])
+        roi = tables.roi
         cells = np.ascontiguousarray(roi.cells, dtype=float)
         pairs = pair_id = None
-        if hops is not None:
-            hops = np.asarray(hops, dtype=float)
+        if share_pairs:
+            hops = tables.hop_counts
+            k = tables.game.hop_limit
             near = (hops <= k) | (hops.T <= k)
             pu, pv = np.nonzero(np.triu(near, 1))
             pair_id = np.full(hops.shape, -1, dtype=np.int32)
             pair_id[pu, pv] = pair_id[pv, pu] = np.arange(len(pu), dtype=np.int32)
             pairs = _to_rss(_pair_store(np.ascontiguousarray(evalp), pu.astype(np.int64),
-                                        pv.astype(np.int64), channel.ref_distance_m), channel)
-        return cls(accels, coast, cand, vnext, evalp, feas, centres,
-                   rad * (1.0 + 1e-12) + 1e-9, cells, np.asarray(roi.weights, float), effort,
-                   float(ue_height), channel, _tiles(cells, TILE_CELLS * roi.cell_size),
+                                        pv.astype(np.int64), tables.channel.ref_distance_m),
+                            tables.channel)
+        return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells,
+                   np.asarray(roi.weights, float), _tiles(cells, TILE_CELLS * roi.cell_size),
                    pairs, pair_id)
 
-    @property
-    def n_uavs(self) -> int:
-        return int(self.candidates.shape[0])
+
+class FastSolver(StageSolver):
+    """The fast solver: locality, fixed supports and shared tables (see the module notes);
+    the same marginals (to rounding) and actions as :class:`~cocogames.game.reference.
+    ReferenceSolver`."""
+
+    name = "fast"
+
+    def prepare(self, tables: StageTables) -> FastStage:
+        return FastStage.build(tables)
+
+    def solve(self, game: LocalGame, prepared: FastStage | None = None) -> SolverResult:
+        if prepared is None or prepared.tables is not game.tables:
+            prepared = FastStage.build(game.tables, share_pairs=False)
+        return solve_local(prepared, game)
 
 
-@dataclass(frozen=True)
-class FastResult(MeanFieldResult):
-    """A :class:`~cocogames.solvers.MeanFieldResult` plus the time split of the fast path."""
-
-    build_time_s: float = 0.0
-    solve_time_s: float = 0.0
-    n_contested: int = 0
-
-
-def solve_local(tables: SwarmTables, members, hops, *, k: int = 3, coverage: str = "expected",
-                alpha_a: float = 1.0, alpha_b: float = 0.001, tol: float = 1e-6,
-                max_sweeps: int = 200, rest_tolerance: float = 0.0) -> FastResult:
-    """Solve the stage game over ``members`` (global UAV indices, in player order).
-
-    Equivalent to ``mean_field(StageGame.build(pos[members], vel[members], roi,
-    hops_sub, coverage, ...), tol, max_sweeps, rest_tolerance)`` where ``hops`` is the
-    members' hop matrix ``[P, P]`` (already restricted).
-    """
+def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
+    """Solve one local game over the stage's shared :class:`FastStage`."""
     import time
 
-    if coverage not in ("expected", "fixed"):
-        raise ValueError(f"coverage must be 'expected' or 'fixed', got {coverage!r}")
     t0 = time.perf_counter()
-    members = np.asarray(members, dtype=int)
+    tables, params = stage.tables, game.params
+    members = game.members
     ch = tables.channel
-    consts = (ch.tx_power_dbm, ch.ref_loss_db, ch.exponent, ch.ref_distance_m)
-    hops = np.asarray(hops, dtype=float)
-    near = hops <= k
-    np.fill_diagonal(near, False)
-    src, nb_idx = np.nonzero(near)  # row-major: the rows of neighborhoods(hops, k)
-    nb_idx = nb_idx.astype(np.int64)
-    nb_ptr = np.zeros(len(members) + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=len(members)), out=nb_ptr[1:])
-    evalp = np.ascontiguousarray(tables.eval_positions[members])
-    feas = np.ascontiguousarray(tables.feasible[members])
-    cen = tables.centres[members]
+    nb_ptr, nb_idx = game.neighbour_lists()
+    evalp = np.ascontiguousarray(game.eval_positions)
+    feas = np.ascontiguousarray(game.feasible)
+    cen = stage.centres[members]
     ox, oy, oz = (np.ascontiguousarray(cen[:, 0]), np.ascontiguousarray(cen[:, 1]),
                   np.ascontiguousarray(cen[:, 2]))
-    rho = np.ascontiguousarray(tables.radii[members])
-    cells, w, h = tables.cells, tables.weights, tables.ue_height
-    expected = coverage == "expected"
-    if expected or not _FIXED_POINTS:  # as a neighbour, a member is its disc of candidates ...
+    rho = np.ascontiguousarray(stage.radii[members])
+    cells, w, h = stage.cells, stage.weights, tables.ue_height
+    expected = params.coverage == "expected"
+    if expected:  # as a neighbour, a member is its disc of candidates ...
         qx, qy, qz, qrho = ox, oy, oz, rho
     else:  # ... or, in fixed mode, its coasting point
         cp = evalp[:, tables.coast_action, :]
         qx, qy, qz = (np.ascontiguousarray(cp[:, 0]), np.ascontiguousarray(cp[:, 1]),
                       np.ascontiguousarray(cp[:, 2]))
         qrho = np.full(len(members), 1e-9)
-    cls = _classify_tiled(cells, *tables.tiles, h, ox, oy, oz, rho, nb_ptr, nb_idx,
+    cls = _classify_tiled(cells, *stage.tiles, h, ox, oy, oz, rho, nb_ptr, nb_idx,
                           qx, qy, qz, qrho)
-    (cstart, _ccell, cw, ownv, mcoast, sstart, sval, snb, sact, sslot,
+    (cstart, cw, ownv, mcoast, sstart, sval, snb, sact, sslot,
      nslot) = _contested(cls, cells, h, w, evalp, feas, tables.coast_action, ox, oy, oz, rho,
-                         nb_ptr, nb_idx, expected, *consts, qx, qy, qz, qrho)
+                         nb_ptr, nb_idx, expected, ch.ref_distance_m, qx, qy, qz, qrho)
     d_own, owner, cell = _own_distances(cls, cells, h, evalp, feas, ch.ref_distance_m)
     lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, w, len(members))
     ownv = _to_rss(ownv, ch)
@@ -770,27 +731,22 @@ def solve_local(tables: SwarmTables, members, hops, *, k: int = 3, coverage: str
     # pairwise tables: the stage's shared store, or one per directed edge of this game
     E = len(nb_idx)
     pairs = None
-    if tables.pair_id is not None and E:
+    if stage.pair_id is not None and E:
         gp, gq = members[np.repeat(np.arange(len(members)), np.diff(nb_ptr))], members[nb_idx]
-        pid = tables.pair_id[gp, gq].astype(np.int64)
+        pid = stage.pair_id[gp, gq].astype(np.int64)
         if (pid >= 0).all():
-            pairs, ptrans = tables.pairs, gp > gq
+            pairs, ptrans = stage.pairs, gp > gq
     if pairs is None:
-        pairs = _to_rss(_pair_tables(evalp, nb_ptr, nb_idx, *consts), ch)
+        pairs = _to_rss(_pair_tables(evalp, nb_ptr, nb_idx, ch.ref_distance_m), ch)
         pid, ptrans = np.arange(E, dtype=np.int64), np.zeros(E, dtype=bool)
     t1 = time.perf_counter()
-    q, sweeps, converged, E = _mean_field_kernel(
-        lin, feas, tables.effort, float(alpha_a), float(alpha_b), expected, nb_ptr, nb_idx,
-        pairs, pid, ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot,
-        idx, float(tol), int(max_sweeps))
-    marginals = [q[u].copy() for u in range(len(members))]
-    actions = _best_actions(q, tables.velocities[members], tables.accelerations,
-                            rest_tolerance)
-    residual, gap = _diagnostics(E, feas, q, actions)
+    q, sweeps, converged, expected_payoffs = _mean_field_kernel(
+        lin, feas, tables.effort, float(params.alpha_a), float(params.alpha_b), expected,
+        nb_ptr, nb_idx, pairs, pid, ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot,
+        nslot, idx, float(params.tol), int(params.max_sweeps))
     t2 = time.perf_counter()
-    return FastResult(marginals=marginals, actions=actions, sweeps=int(sweeps),
-                      converged=bool(converged), residual=residual, best_response_gap=gap,
-                      build_time_s=t1 - t0, solve_time_s=t2 - t1, n_contested=int(cstart[-1]))
+    return StageSolver.finish(game, q, expected_payoffs, sweeps, converged, t1 - t0, t2 - t1,
+                              n_contested=int(cstart[-1]))
 
 
 def _to_rss(d, ch: ChannelParams) -> np.ndarray:
@@ -806,36 +762,6 @@ def _to_rss(d, ch: ChannelParams) -> np.ndarray:
     return d
 
 
-def _best_actions(q, velocities, accelerations, rest_tolerance: float) -> np.ndarray:
-    """:func:`cocogames.solvers.best_actions` for all players at once (same ties, same order:
-    within the tied set the smallest predicted speed, then the smallest |a|, then the lowest
-    index)."""
-    P, A = q.shape
-    if rest_tolerance > 0:
-        with np.errstate(divide="ignore"):
-            logq = np.log(q)
-        ties = logq >= logq.max(axis=1, keepdims=True) - rest_tolerance
-    else:
-        ties = q >= q.max(axis=1, keepdims=True) - 1e-12
-    effort = np.einsum("ak,ak->a", accelerations, accelerations)
-    speed = np.round(np.einsum("pak,pak->pa", velocities, velocities), 9)
-    order = np.lexsort((np.broadcast_to(effort, (P, A)), speed), axis=-1)  # per row, stable
-    first = np.argmax(np.take_along_axis(ties, order, axis=1), axis=1)
-    return order[np.arange(P), first].astype(int)
-
-
-def _diagnostics(E, feas, q, actions) -> tuple[float, float]:
-    """SPEC §6's residual and best-response gap (both invariant to per-player constants)."""
-    ef = np.where(feas, E, -np.inf)
-    top = ef.max(axis=1, keepdims=True)
-    log_z = top + np.log(np.exp(ef - top).sum(axis=1, keepdims=True))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        log_q = np.log(q)
-        res = np.where(feas, np.abs(log_q - (ef - log_z)), 0.0)
-    gap = top[:, 0] - E[np.arange(E.shape[0]), actions]
-    return float(res.max()), float(max(gap.max(), 0.0))
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _pair_distances(evalp, u, v, d0, out):
     """``out[a, b] = max(|e_u(a) - e_v(b)|, d0)`` for every action pair of UAVs u and v."""
@@ -849,7 +775,7 @@ def _pair_distances(evalp, u, v, d0, out):
 
 
 @njit(cache=True, nogil=True)
-def _pair_tables(evalp, nb_ptr, nb_idx, t0, l0, nple, d0):
+def _pair_tables(evalp, nb_ptr, nb_idx, d0):
     """Distances |e_p(a) - e_q(b)| (clamped to d0) for every directed edge t = (p, q), each unordered pair
     computed once (the table of (q, p) is the transpose)."""
     P, A = evalp.shape[0], evalp.shape[1]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from .config import ConfigError
+from cocogames.config import ConfigError
 
 CONTEXT = dict(help_option_names=["-h", "--help"], max_content_width=100)
 
@@ -16,8 +16,8 @@ class CocoGroup(click.Group):
     """Turns the library's user errors into one-line messages instead of tracebacks."""
 
     def invoke(self, ctx):
-        from .network import BackendUnavailable
-        from .outputs import OutputExists
+        from cocogames.network import BackendUnavailable
+        from cocogames.io.files import OutputExists
         try:
             return super().invoke(ctx)
         except (ConfigError, OutputExists, BackendUnavailable) as exc:
@@ -39,7 +39,7 @@ def main():
 
 def _scenario_from_options(config, preset, uavs, ues, duration, seed, hops, coverage, solve,
                            controller, backend):
-    from .scenarios import Scenario, load_scenario, scale_scenario
+    from cocogames.config import Scenario, load_scenario, scale_scenario
     scenario = load_scenario(config) if config else Scenario()
     changes = {}
     if preset == "scale":  # the preset's UEs, ROI and start grid follow the swarm size
@@ -97,8 +97,8 @@ def run(config, preset, uavs, ues, duration, seed, hops, coverage, solve, contro
     """
     from rich.console import Console
 
-    from .outputs import default_output_dir, prepare_output_dir
-    from .simulate import Simulator
+    from cocogames.io.files import default_output_dir, prepare_output_dir
+    from cocogames.sim.simulator import Simulator
 
     scenario = _scenario_from_options(config, preset, uavs, ues, duration, seed, hops, coverage,
                                       solve, controller, backend)
@@ -171,7 +171,7 @@ def bench(quick, json_path, plot_path, repeats):
     from rich.console import Console
     from rich.table import Table
 
-    from .bench import format_table, plot_scaling, run_bench, write_json
+    from cocogames.apps.bench import format_table, plot_scaling, run_bench, write_json
 
     err = Console(stderr=True)
     result = run_bench(quick=quick, repeats=repeats,
@@ -226,8 +226,8 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
         TimeElapsedColumn, TimeRemainingColumn
 
-    from . import reproduce as R
-    from .outputs import default_output_dir
+    from cocogames.apps import reproduce as R
+    from cocogames.io.files import default_output_dir
 
     chosen = R.parse_figures(figures)  # refused here, before any progress bar starts
     if out is None:

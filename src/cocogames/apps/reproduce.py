@@ -23,9 +23,9 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .outputs import prepare_output_dir, save_figure, write_text
-from .results import run_is_complete, write_run
-from .scenarios import Scenario
+from cocogames.io.files import prepare_output_dir, save_figure, write_text
+from cocogames.sim.result import run_is_complete, write_run
+from cocogames.config import Scenario
 
 __all__ = ["FIGURES", "parse_figures", "RunSpec", "RunOutcome", "plan_runs", "execute", "summarize",
            "reproduce", "evaluate_claims"]
@@ -44,7 +44,7 @@ def parse_figures(figures) -> tuple[str, ...]:
     figures = tuple(figures)
     for f in figures:
         if f not in FIGURES:
-            from .config import ConfigError
+            from cocogames.config import ConfigError
             raise ConfigError(f"unknown figure {f!r}; choose from {', '.join(FIGURES)} or all")
     return figures
 
@@ -120,7 +120,7 @@ def plan_runs(figures=FIGURES, trials: int = 20, backend: str = "analytic",
 
 def run_one(spec: RunSpec, root: str) -> RunOutcome:
     """Simulate one spec and write it atomically (temporary folder, then rename)."""
-    from .simulate import simulate
+    from cocogames.sim.simulator import simulate
     final = spec.path(root)
     tmp = final.parent / f".{final.name}.tmp-{os.getpid()}"
     start = time.perf_counter()
@@ -202,7 +202,7 @@ def _execute_ray(todo, root, address, workers, progress):
     try:
         import ray
     except ImportError as exc:
-        from .network import BackendUnavailable
+        from cocogames.network import BackendUnavailable
         raise BackendUnavailable("--ray needs Ray: pip install 'cocogames[ray]'") from exc
     started_here = not ray.is_initialized()
     if started_here:
@@ -359,7 +359,7 @@ COLORS = {3: "tab:blue", 5: "tab:orange", 8: "tab:red", 1: "tab:purple", 2: "tab
 
 def fig2a(channel, seed: int = 0):
     """RSS vs distance: expected, and mean ± std of faded samples."""
-    from .channel import expected_rss_dbm, sample_fading_db
+    from cocogames.models.channel import expected_rss_dbm, sample_fading_db
     plt = _plt()
     d = np.linspace(1, 200, 200)
     rng = np.random.default_rng([seed, 0x2A])
@@ -380,7 +380,7 @@ def fig2a(channel, seed: int = 0):
 
 def fig2b_data(channel, trials: int = 20, n: int = 8) -> pd.DataFrame:
     """An expanding 8-UAV swarm: reachable nodes and hop count vs average inter-UAV distance."""
-    from .network import hop_matrix
+    from cocogames.network import hop_matrix
     base = np.random.default_rng([0, 0x2B]).normal(size=(n, 2))
     diffs = base[:, None] - base[None, :]
     mean_d = np.linalg.norm(diffs, axis=-1)[np.triu_indices(n, 1)].mean()
@@ -420,15 +420,15 @@ def fig3b_data(coverage_modes=("expected", "fixed"), repeats: int = 5,
                cases=FIG3B_CASES, solver: str = "fast") -> pd.DataFrame:
     """Time of one UAV's local stage (the game on {i} ∪ N_i, 49 actions): coverage computation
     and mean field separately, median of ``repeats`` after a warm-up; ``cases`` are
-    (|N_i|, ROI cells) pairs. Uses the instances of :mod:`cocogames.bench`."""
-    from .bench import local_instance, local_stage_times
+    (|N_i|, ROI cells) pairs. Uses the instances of :mod:`cocogames.apps.bench`."""
+    from cocogames.apps.bench import local_instance, local_stage_times
     rows = []
     for coverage in coverage_modes:
         for n_nb, cells in cases:
             inst = local_instance(n_nb, cells)
             local_stage_times(*inst, coverage, solver)  # warm-up (compilation, caches)
             times = np.array([local_stage_times(*inst, coverage, solver) for _ in range(repeats)])
-            rows.append({"coverage": coverage, "neighbors": n_nb, "cells": inst[2].n_cells,
+            rows.append({"coverage": coverage, "neighbours": n_nb, "cells": inst[2].n_cells,
                          "coverage_ms": 1000 * np.median(times[:, 0]),
                          "mean_field_ms": 1000 * np.median(times[:, 1])})
     return pd.DataFrame(rows)
@@ -439,9 +439,9 @@ def fig3b(data: pd.DataFrame):
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for coverage, ls in (("expected", "-"), ("fixed", "--")):
         d = data[data["coverage"] == coverage]
-        by_nb = d[d["cells"].between(700, 1400)].sort_values("neighbors")
-        by_cells = d[d["neighbors"] == 8].sort_values("cells")
-        for ax, df, x in ((axes[0], by_nb, "neighbors"), (axes[1], by_cells, "cells")):
+        by_nb = d[d["cells"].between(700, 1400)].sort_values("neighbours")
+        by_cells = d[d["neighbours"] == 8].sort_values("cells")
+        for ax, df, x in ((axes[0], by_nb, "neighbours"), (axes[1], by_cells, "cells")):
             ax.plot(df[x], df["coverage_ms"], ls, marker="o", color="tab:blue",
                     label=f"coverage ({coverage})")
             ax.plot(df[x], df["mean_field_ms"], ls, marker="s", color="tab:red",
@@ -479,8 +479,8 @@ def fig3a(ts):
 
 
 def fig4(root, specs):
-    from .plots import plot_trajectory
-    from .results import load_run
+    from cocogames.io.plots import plot_trajectory
+    from cocogames.sim.result import load_run
     plt = _plt()
     fig, axes = plt.subplots(2, 3, figsize=(15, 9.5), layout="constrained")
     for row, preset in enumerate(("stationary", "moving")):
@@ -620,7 +620,7 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
               fig3b_cases=FIG3B_CASES) -> ReproductionResult:
     """Run the experiments behind ``figures`` and write runs, ``summary.csv``, figures and
     ``index.html`` under ``out``. An existing non-empty ``out`` needs ``resume``."""
-    from .channel import ChannelParams
+    from cocogames.models.channel import ChannelParams
     figures = parse_figures(figures)
     root = prepare_output_dir(out, force=resume)
     start = time.perf_counter()
@@ -633,7 +633,7 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
     everything = plan_runs(FIGURES, trials, backend, duration_factor)
     runs, ts = _load_tables(everything, root)
     summary = summarize(runs)
-    from .outputs import atomic_write
+    from cocogames.io.files import atomic_write
     with atomic_write(root / "summary.csv") as tmp:
         summary.to_csv(tmp, index=False)
     claims = evaluate_claims(summary, runs, ts) if len(runs) else []
@@ -641,7 +641,7 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
     wall = time.perf_counter() - start
     failures = [f"{o.spec.experiment}/{o.spec.config}/seed-{o.spec.seed}: {o.error}"
                 for o in outcomes if not o.ok]
-    from .outputs import write_json
+    from cocogames.io.files import write_json
     skipped = sum(o.skipped for o in outcomes)
     write_json(root / "claims.json", {"claims": claims, "wall_time_s": wall,
                                       "runs": len(outcomes), "runs_already_complete": skipped,

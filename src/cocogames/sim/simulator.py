@@ -8,90 +8,26 @@ after the last stage) integrate the UAVs and UEs over the stage.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 import pandas as pd
 
+from cocogames.config import Scenario
+from cocogames.config.streams import CONTROLLER_STREAM, stream
+from cocogames.controllers import Controller, Decision, Observation, make_controller
+from cocogames.game.stage import payoff_at_positions
+from cocogames.models.dynamics import integrate_acceleration, integrate_velocity
+from cocogames.models.graph import neighbourhoods
+from cocogames.models.roi import Roi
+from cocogames.network import NetworkBackend, NetworkState, make_backend
+from cocogames.world.swarm import initial_uav_state
+from cocogames.world.ues import make_ue_motion
+
 from . import metrics as M
-from .controllers import Controller, Observation, make_controller
-from .dynamics import integrate_acceleration, integrate_velocity
-from .game import neighborhoods, payoff_at_positions
-from .network import NetworkBackend, make_backend
-from .roi import Roi
-from .scenarios import Scenario, UeMotion
+from .result import SimulationResult
 
-__all__ = ["Simulator", "SimulationResult", "simulate", "initial_uav_state"]
-
-_METRIC_STREAM = 0x6D6574  # "met": fading draws of the evaluation metric (analytic backend)
-
-
-def initial_uav_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """UAVs at rest on a tight square grid centred on the origin (``[n, 3]`` each)."""
-    s = scenario.swarm
-    side = int(np.ceil(np.sqrt(s.n_uavs)))
-    ix = np.arange(s.n_uavs)
-    xy = np.column_stack([ix % side, ix // side]).astype(float) * s.spacing
-    xy -= xy.mean(axis=0)
-    pos = np.column_stack([xy, np.full(s.n_uavs, s.altitude)])
-    return pos, np.zeros_like(pos)
-
-
-@dataclass
-class SimulationResult:
-    """A finished run: tidy per-stage metrics and trajectories, plus what the plots need.
-
-    Attributes
-    ----------
-    scenario : Scenario
-    metrics : pandas.DataFrame, one row per stage, columns :data:`cocogames.metrics.METRIC_COLUMNS`
-    trajectory : pandas.DataFrame, one row per agent per stage: ``t, kind, id, x, y, z, vx, vy``
-    final_links : ``[n, n]`` bool, the last stage's one-hop links
-    rois : list of Roi, one per stage
-    wall_time_s : float
-    """
-
-    scenario: Scenario
-    metrics: pd.DataFrame
-    trajectory: pd.DataFrame
-    final_links: np.ndarray
-    rois: list = field(repr=False)
-    wall_time_s: float = 0.0
-
-    def summary(self) -> dict:
-        """The headline numbers of the run (what ``summary.json`` holds)."""
-        m = self.metrics
-        tail = m[m["t"] >= m["t"].iloc[-1] - 5.0 + 1e-9]
-        return {
-            "scenario": self.scenario.preset,
-            "controller": self.scenario.controller,
-            "backend": self.scenario.backend,
-            "n_uavs": self.scenario.swarm.n_uavs,
-            "n_ues": self.scenario.ues.n_ues,
-            "seed": self.scenario.seed,
-            "duration_s": self.scenario.duration,
-            "n_stages": int(len(m)),
-            "initial_avg_ue_rss_dbm": float(m["avg_ue_rss_dbm"].iloc[0]),
-            "final_avg_ue_rss_dbm": float(m["avg_ue_rss_dbm"].iloc[-1]),
-            "rss_gain_db": float(m["avg_ue_rss_dbm"].iloc[-1] - m["avg_ue_rss_dbm"].iloc[0]),
-            "final_avg_ue_rss_faded_dbm": float(m["avg_ue_rss_faded_dbm"].iloc[-1]),
-            "mean_payoff": float(m["mean_payoff"].mean()),
-            "final_mean_payoff": float(m["mean_payoff"].iloc[-1]),
-            "final_connected_fraction": float(m["connected_fraction"].iloc[-1]),
-            "min_connected_fraction": float(m["connected_fraction"].min()),
-            "mean_stage_time_s": float(m["stage_time_s"].mean()),
-            "mean_speed_last_5s": float(tail["mean_speed"].mean()),
-            "all_converged": bool(m["converged"].fillna(True).astype(bool).all()),
-            "wall_time_s": float(self.wall_time_s),
-            "final_links": np.argwhere(np.triu(self.final_links)).tolist(),
-        }
-
-    def write(self, out_dir, force: bool = False) -> Path:
-        """Write the run's files into ``out_dir`` (see :func:`cocogames.results.write_run`)."""
-        from .results import write_run
-        return write_run(self, out_dir, force=force)
+__all__ = ["Simulator", "simulate"]
 
 
 class Simulator:
@@ -108,19 +44,14 @@ class Simulator:
                  backend: NetworkBackend | None = None):
         self.scenario = scenario
         self.controller = controller if controller is not None else make_controller(scenario)
-        if backend is None:
-            from .network import backend_options
-            backend = make_backend(scenario.backend, scenario.swarm.n_uavs, scenario.channel,
-                                   scenario.seed, scenario.stage_period,
-                                   **backend_options(scenario))
-        self.backend = backend
+        self.backend = backend if backend is not None else make_backend(scenario)
         self.uav_pos, self.uav_vel = initial_uav_state(scenario)
-        self.ues = UeMotion(scenario)
+        self.ues = make_ue_motion(scenario)
         self.ue_vel = np.zeros((scenario.ues.n_ues, 2))
         self.stage = 0
         self.t = 0.0
+        self.controller.rng = stream(scenario.seed, CONTROLLER_STREAM)
         self.controller.reset(scenario.swarm.n_uavs, scenario.seed)
-        self._metric_rng = np.random.default_rng([scenario.seed, _METRIC_STREAM])
         self.rows: list[dict] = []
         self.traj: list[tuple] = []
         self.rois: list[Roi] = []
@@ -138,7 +69,8 @@ class Simulator:
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
-                          roi=roi, hops=net.hops, tau=sc.stage_period, v_max=sc.swarm.v_max)
+                          roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
+                          v_max=sc.swarm.v_max)
         t0 = time.perf_counter()
         decision = self.controller.act(obs)
         stage_time = time.perf_counter() - t0
@@ -152,21 +84,28 @@ class Simulator:
         self.t = self.stage * sc.stage_period
         return row
 
-    def _metrics_row(self, obs, net, decision, stage_time) -> dict:
+    def _metrics_row(self, obs: Observation, net: NetworkState, decision: Decision,
+                     stage_time: float) -> dict:
+        """One stage's metrics, computed the same way for every controller: the payoff M_i at
+        the planned positions over the decision's own neighbourhoods (a controller that plays
+        no game is scored over the routing view with the scenario's hop limit), the network's
+        structure from the routing view."""
         sc = self.scenario
-        info = decision.info
-        nb_hops = info.get("neighbourhood_hops", net.hops)
-        k = getattr(self.controller, "k", sc.game.hops)
-        payoff = payoff_at_positions(decision.planned_pos, obs.roi, neighborhoods(nb_hops, k),
-                                     sc.game.alpha_a, sc.game.alpha_b, sc.ues.height, sc.channel)
+        hop_counts = decision.hop_counts if decision.hop_counts is not None else net.hop_counts
+        hop_limit = decision.hop_limit if decision.hop_limit is not None else sc.game.hop_limit
+        payoff = payoff_at_positions(decision.planned_pos, obs.roi,
+                                     neighbourhoods(hop_counts, hop_limit), sc.game.alpha_a,
+                                     sc.game.alpha_b, sc.ues.height, sc.channel)
         faded = self.backend.ue_rss_faded_dbm(self.uav_pos, self.ues.pos)
         row = {
             "t": float(self.t),
             "avg_ue_rss_dbm": M.avg_ue_rss_dbm(self.uav_pos, self.ues.pos, sc.channel),
             "avg_ue_rss_faded_dbm": M.best_rss_mean(faded),
             "mean_payoff": float(payoff.mean()),
-            **M.network_metrics(net.hops, sc.game.hops),
+            **M.network_metrics(net.hop_counts),
+            "mean_neighbourhood_size": M.mean_neighbourhood_size(hop_counts, hop_limit),
         }
+        info = decision.info
         for key in ("sweeps", "converged", "residual", "best_response_gap",
                     "coverage_time_s", "mean_field_time_s"):
             row[key] = info.get(key, np.nan)
@@ -191,7 +130,8 @@ class Simulator:
             self.uav_pos, self.uav_vel = integrate_velocity(
                 self.uav_pos, decision.command, sc.stage_period, sc.swarm.v_max)
         else:
-            raise ValueError(f"controller returned an unknown decision kind {decision.kind!r}")
+            raise ValueError(f"controller {self.controller.name or type(self.controller).__name__}"
+                             f" returned an unknown decision kind {decision.kind!r}")
         before = self.ues.pos[:, :2].copy()
         self.ues.advance(self.t, sc.stage_period)
         self.ue_vel = (self.ues.pos[:, :2] - before) / sc.stage_period

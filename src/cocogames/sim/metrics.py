@@ -9,14 +9,15 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
+from cocogames.models.channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
 
-__all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "network_metrics", "mean_speed"]
+__all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "best_rss_mean", "network_metrics",
+           "mean_neighbourhood_size", "mean_speed"]
 
 #: the columns of ``metrics.parquet``, in order
 METRIC_COLUMNS = (
     "t", "avg_ue_rss_dbm", "avg_ue_rss_faded_dbm", "mean_payoff",
-    "n_components", "connected_fraction", "mean_neighborhood_size", "mean_hop_count",
+    "n_components", "connected_fraction", "mean_neighbourhood_size", "mean_hop_count",
     "sweeps", "converged", "residual", "best_response_gap",
     "stage_time_s", "coverage_time_s", "mean_field_time_s", "mean_speed",
 )
@@ -34,21 +35,20 @@ def best_rss_mean(rss_ue_uav: np.ndarray) -> float:
     return float(np.asarray(rss_ue_uav).max(axis=1).mean())
 
 
-def network_metrics(hops: np.ndarray, k: int) -> dict:
+def network_metrics(hop_counts: np.ndarray) -> dict:
     """Structure of the routing view.
 
     Parameters
     ----------
-    hops : ``[n, n]`` float, ``inf`` = no route
-    k : neighbourhood hop limit
+    hop_counts : ``[n, n]`` float, ``inf`` = no route
 
     Returns
     -------
     dict with ``n_components`` (of the graph "i has a route to j or j to i"),
-    ``connected_fraction`` (ordered pairs i != j with a route), ``mean_neighborhood_size``
-    (mean |N_i|) and ``mean_hop_count`` (over pairs with a route; NaN for one UAV).
+    ``connected_fraction`` (ordered pairs i != j with a route) and ``mean_hop_count`` (over
+    pairs with a route; NaN for one UAV).
     """
-    hops = np.asarray(hops, dtype=float)
+    hops = np.asarray(hop_counts, dtype=float)
     n = hops.shape[0]
     off = ~np.eye(n, dtype=bool)
     reach = np.isfinite(hops) & off
@@ -57,9 +57,15 @@ def network_metrics(hops: np.ndarray, k: int) -> dict:
     return {
         "n_components": int(n_comp),
         "connected_fraction": float(reach.sum() / pairs) if n > 1 else 1.0,
-        "mean_neighborhood_size": float(((hops <= k) & off).sum(axis=1).mean()),
         "mean_hop_count": float(hops[reach].mean()) if reach.any() else float("nan"),
     }
+
+
+def mean_neighbourhood_size(hop_counts: np.ndarray, hop_limit: int) -> float:
+    """Mean ``|N_i|``, the UAVs within ``hop_limit`` hops of each UAV (``hop_counts`` ``[n, n]``)."""
+    hops = np.asarray(hop_counts, dtype=float)
+    off = ~np.eye(hops.shape[0], dtype=bool)
+    return float(((hops <= hop_limit) & off).sum(axis=1).mean())
 
 
 def mean_speed(uav_vel: np.ndarray) -> float:

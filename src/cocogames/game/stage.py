@@ -2,7 +2,7 @@
 
 A :class:`StageGame` is data: each player's candidate positions and feasibility, the RSS field of
 every candidate over the ROI cells, the neighbourhoods, and the pairwise RSS tables. The
-mean-field solver (:mod:`cocogames.solvers`) takes a game and returns marginals.
+mean-field solver (:mod:`cocogames.game.reference`) takes a game and returns marginals.
 
 Payoff of player i at a joint action x (all RSS in dBm)::
 
@@ -20,20 +20,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
-from .dynamics import acceleration_grid, braking_point, feasible_actions, predict
-from .roi import Roi
+from cocogames.config.sections import COVERAGE_MODES, DEFAULT_CHANNEL, SETTLE_MODES, \
+    ChannelParams, GameParams, choice
+from cocogames.models.channel import rss_between_dbm
+from cocogames.models.dynamics import acceleration_grid, braking_point, feasible_actions, predict
+from cocogames.models.graph import neighbourhoods
+from cocogames.models.roi import Roi
 
-SETTLE_MODES = ("braking", "effort", "braking+effort", "none")
+__all__ = ["StageGame", "candidate_points", "neighbourhoods", "expected_max_coverage",
+           "payoff_at_positions"]
 
-__all__ = ["SETTLE_MODES", "StageGame", "candidate_points", "neighborhoods", "expected_max_coverage", "payoff_at_positions"]
-
-
-def neighborhoods(hops: np.ndarray, k: int) -> list[np.ndarray]:
-    """``N_i = {j != i : hops[i, j] <= k}`` for every i, as sorted int arrays."""
-    hops = np.asarray(hops, dtype=float)
-    n = hops.shape[0]
-    return [np.flatnonzero((hops[i] <= k) & (np.arange(n) != i)) for i in range(n)]
+_DEFAULT = GameParams()
 
 
 def expected_max_coverage(own: np.ndarray, others: np.ndarray, probs: np.ndarray,
@@ -82,19 +79,21 @@ def expected_max_coverage(own: np.ndarray, others: np.ndarray, probs: np.ndarray
     return e @ weights
 
 
-def payoff_at_positions(pos: np.ndarray, roi: Roi, neighbors: list[np.ndarray],
-                        alpha_a: float = 1.0, alpha_b: float = 0.001, ue_height: float = 1.5,
+def payoff_at_positions(pos: np.ndarray, roi: Roi, neighbours: list[np.ndarray],
+                        alpha_a: float = _DEFAULT.alpha_a, alpha_b: float = _DEFAULT.alpha_b,
+                        ue_height: float = 1.5,
                         channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
     """``M_i`` of every UAV when the swarm stands at ``pos`` (``[n, 3]`` m); ``[n]`` dBm.
 
-    The metric ``mean_payoff`` uses this for every controller, at the planned positions.
+    The metric ``mean_payoff`` uses this for every controller, at the planned positions and
+    with the neighbourhoods of the decision.
     """
     pos = np.asarray(pos, dtype=float)
     cells = roi.cells_3d(ue_height)
     field_ = rss_between_dbm(pos[:, None, :], cells[None, :, :], channel)      # [n, R]
     pair = rss_between_dbm(pos[:, None, :], pos[None, :, :], channel)
     out = np.empty(pos.shape[0])
-    for i, nb in enumerate(neighbors):
+    for i, nb in enumerate(neighbours):
         group = np.concatenate([[i], nb]).astype(int)
         out[i] = (alpha_a * field_[group].max(axis=0) @ roi.weights
                   + alpha_b * pair[i, nb].sum())
@@ -117,8 +116,7 @@ def candidate_points(uav_pos, uav_vel, accelerations, tau: float, settle: str,
     (candidates ``[n, A, 3]``, velocities ``[n, A, 3]``, eval_points ``[n, A, 3]``,
     index of the coasting (zero) action)
     """
-    if settle not in SETTLE_MODES:
-        raise ValueError(f"settle must be one of {', '.join(SETTLE_MODES)}, got {settle!r}")
+    choice(settle, SETTLE_MODES, "game.settle")
     pos = np.asarray(uav_pos, dtype=float)
     vel = np.asarray(uav_vel, dtype=float)
     coast = int(np.argmin(np.einsum("ak,ak->a", accelerations, accelerations)))
@@ -148,7 +146,7 @@ class StageGame:
         braking points when ``settle == "braking"``.
     feasible : list of ``[A]`` bool
         Per player, the actions that respect the speed limit.
-    neighbors : list of int arrays
+    neighbours : list of int arrays
         Per player, local indices of ``N_i``.
     fields : ``[P, A, R]`` dBm
         ``psi_R(eval_i(a), r)`` for every player, action and ROI cell.
@@ -160,7 +158,7 @@ class StageGame:
     velocities: list
     eval_positions: list
     feasible: list
-    neighbors: list
+    neighbours: list
     fields: np.ndarray
     weights: np.ndarray
     coverage: str
@@ -173,28 +171,31 @@ class StageGame:
     _fixed_cov: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def build(cls, uav_pos, uav_vel, roi: Roi, hops, coverage: str = "expected", *,
-              k: int = 3, alpha_a: float = 1.0, alpha_b: float = 0.001,
-              accelerations: np.ndarray | None = None, tau: float = 1.0, v_max: float = 5.0,
-              settle: str = "none", effort_weight: float = 0.0, a_brake: float | None = None,
+    def build(cls, uav_pos, uav_vel, roi: Roi, hop_counts, coverage: str = _DEFAULT.coverage,
+              *, hop_limit: int = _DEFAULT.hop_limit, alpha_a: float = _DEFAULT.alpha_a,
+              alpha_b: float = _DEFAULT.alpha_b, accelerations: np.ndarray | None = None,
+              tau: float = 1.0, v_max: float = 5.0, settle: str = _DEFAULT.settle,
+              effort_weight: float = _DEFAULT.effort_weight, a_brake: float | None = None,
               ue_height: float = 1.5, channel: ChannelParams = DEFAULT_CHANNEL,
               players=None) -> "StageGame":
-        """Build the stage game from the swarm state.
+        """Build the stage game from the swarm state; the defaults are the scenario's
+        (:class:`~cocogames.config.sections.GameParams`), ``settle="none"``,
+        ``effort_weight=0`` give the paper's plain game.
 
         Parameters
         ----------
         uav_pos, uav_vel : ``[n, 3]`` m, m/s
         roi : Roi
-        hops : ``[n, n]`` float, hop counts (``inf`` = unreachable)
-        coverage : {"expected", "fixed"}
-        k : hop limit of a neighbourhood
+        hop_counts : ``[n, n]`` float, hop counts (``inf`` = unreachable)
+        coverage : {"fixed", "expected"}
+        hop_limit : k, the hop limit of a neighbourhood
         accelerations : ``[A, 2]`` m/s², default the 7 x 7 grid on [-3, 3]
-        settle : {"none", "braking", "effort", "braking+effort"}, see :class:`cocogames.scenarios.GameParams`
+        settle : {"braking", "effort", "braking+effort", "none"}, see
+            :class:`cocogames.config.sections.GameParams`
         a_brake : braking deceleration for ``settle="braking"`` (m/s²), default max |a|
         players : ``[n]`` int, global indices to record (default ``arange(n)``)
         """
-        if coverage not in ("expected", "fixed"):
-            raise ValueError(f"coverage must be 'expected' or 'fixed', got {coverage!r}")
+        choice(coverage, COVERAGE_MODES, "game.coverage")
         pos = np.asarray(uav_pos, dtype=float)
         vel = np.asarray(uav_vel, dtype=float)
         n = pos.shape[0]
@@ -208,10 +209,26 @@ class StageGame:
         return cls(players=np.arange(n) if players is None else np.asarray(players),
                    accelerations=accels, candidates=list(cand), velocities=list(vnext),
                    eval_positions=list(evalp),
-                   feasible=feas, neighbors=neighborhoods(hops, k), fields=fields,
+                   feasible=feas, neighbours=neighbourhoods(hop_counts, hop_limit), fields=fields,
                    weights=np.asarray(roi.weights, float), coverage=coverage,
                    alpha_a=float(alpha_a), alpha_b=float(alpha_b), effort=effort,
                    coast_action=coast, channel=channel)
+
+    @classmethod
+    def from_local(cls, game) -> "StageGame":
+        """The game of a :class:`~cocogames.game.solver.LocalGame` (the reference solver's
+        input), from the stage's shared predictions."""
+        t, p = game.tables, game.params
+        evalp = game.eval_positions
+        cells = t.roi.cells_3d(t.ue_height)
+        fields = rss_between_dbm(evalp[:, :, None, :], cells[None, None, :, :], t.channel)
+        return cls(players=game.members, accelerations=t.accelerations,
+                   candidates=list(t.candidates[game.members]), velocities=list(game.velocities),
+                   eval_positions=list(evalp), feasible=list(game.feasible),
+                   neighbours=neighbourhoods(game.hop_counts, p.hop_limit), fields=fields,
+                   weights=np.asarray(t.roi.weights, float), coverage=p.coverage,
+                   alpha_a=float(p.alpha_a), alpha_b=float(p.alpha_b), effort=t.effort,
+                   coast_action=t.coast_action, channel=t.channel)
 
     @property
     def n_players(self) -> int:
@@ -239,7 +256,7 @@ class StageGame:
         """``psi_C,i(a)`` with neighbours coasting, ``[A]`` dBm (the ``fixed`` mode; cached)."""
         if i not in self._fixed_cov:
             own = self.fields[i]
-            nb = self.neighbors[i]
+            nb = self.neighbours[i]
             if len(nb):
                 own = np.maximum(own, self.fields[nb, self.coast_action].max(axis=0))
             self._fixed_cov[i] = own @ self.weights
@@ -251,7 +268,7 @@ class StageGame:
         """``M_i`` at a joint action (one action index per player)."""
         x = np.asarray(joint_actions, dtype=int)
         a = x[i]
-        nb = self.neighbors[i]
+        nb = self.neighbours[i]
         if self.coverage == "fixed" or len(nb) == 0:
             cov = self.fixed_coverage(i)[a]
         else:
@@ -262,7 +279,7 @@ class StageGame:
 
     def expected_coverage(self, i: int, marginals) -> np.ndarray:
         """``E_{Q_-i}[psi_C,i(a, x_-i)]``, ``[A]`` dBm."""
-        nb = self.neighbors[i]
+        nb = self.neighbours[i]
         if self.coverage == "fixed" or len(nb) == 0:
             return self.fixed_coverage(i)
         probs = np.stack([marginals[j] for j in nb])
@@ -271,7 +288,7 @@ class StageGame:
     def expected_pairwise(self, i: int, marginals) -> np.ndarray:
         """``sum_{j in N_i} E_{Q_j}[psi_R(c_i(a), c_j(x_j))]``, ``[A]`` dBm."""
         out = np.zeros(self.n_actions)
-        for j in self.neighbors[i]:
+        for j in self.neighbours[i]:
             out += self.pair_table(i, j) @ marginals[j]
         return out
 

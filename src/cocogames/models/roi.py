@@ -6,34 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cocogames.config.sections import RoiParams
+
 __all__ = ["Roi", "RoiParams"]
-
-
-@dataclass(frozen=True)
-class RoiParams:
-    """How the ROI is built from UE positions.
-
-    Attributes
-    ----------
-    cell_size : float
-        Side of a square cell, metres.
-    level : float
-        Probability mass of the concentration ellipse, in (0, 1).
-    sigma_min : float
-        Floor added to the covariance diagonal as ``sigma_min**2``, metres.
-    """
-
-    cell_size: float = 10.0
-    level: float = 0.95
-    sigma_min: float = 10.0
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.cell_size) and self.cell_size > 0):
-            raise ValueError(f"roi.cell_size must be > 0 m, got {self.cell_size}")
-        if not (0.0 < self.level < 1.0):
-            raise ValueError(f"roi.level must be in (0, 1), got {self.level}")
-        if not (np.isfinite(self.sigma_min) and self.sigma_min >= 0):
-            raise ValueError(f"roi.sigma_min must be >= 0 m, got {self.sigma_min}")
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ everything else is deterministic given the draw.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
+
+from cocogames.config.sections import DEFAULT_CHANNEL, ChannelParams
 
 __all__ = [
     "ChannelParams",
@@ -26,61 +26,6 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class ChannelParams:
-    """Parameters of the log-distance channel.
-
-    Attributes
-    ----------
-    tx_power_dbm : float
-        Transmit power ``T0`` in dBm (NS-3 WifiPhy default 16.0206 dBm).
-    ref_loss_db : float
-        Loss ``L0`` at the reference distance, dB (NS-3 LogDistance default, Friis at 5.15 GHz).
-    exponent : float
-        Path-loss exponent ``n_ple`` (dimensionless).
-    ref_distance_m : float
-        Reference distance ``d0`` in metres; also the distance floor.
-    fading_var_db2 : float
-        Variance of the zero-mean Gaussian fading ``F`` in dB².
-    sensitivity_dbm : float
-        Receiver sensitivity ``S`` in dBm: a UAV-UAV link exists when its RSS >= S.
-    fading : bool
-        Whether sampled links and the faded metric include fading at all.
-    """
-
-    tx_power_dbm: float = 16.0206
-    ref_loss_db: float = 46.6777
-    exponent: float = 3.0
-    ref_distance_m: float = 1.0
-    fading_var_db2: float = 32.0
-    sensitivity_dbm: float = -82.0
-    fading: bool = True
-
-    def __post_init__(self) -> None:
-        for name in ("tx_power_dbm", "ref_loss_db", "exponent", "ref_distance_m",
-                     "fading_var_db2", "sensitivity_dbm"):
-            value = getattr(self, name)
-            if not np.isfinite(value):
-                raise ValueError(f"channel.{name} must be a finite number, got {value!r}")
-        if self.exponent <= 0:
-            raise ValueError(f"channel.exponent must be > 0, got {self.exponent}")
-        if self.ref_distance_m <= 0:
-            raise ValueError(f"channel.ref_distance_m must be > 0, got {self.ref_distance_m}")
-        if self.fading_var_db2 < 0:
-            raise ValueError(f"channel.fading_var_db2 must be >= 0, got {self.fading_var_db2}")
-
-    @property
-    def fading_std_db(self) -> float:
-        """Standard deviation of the fading in dB (0 when fading is off)."""
-        return float(np.sqrt(self.fading_var_db2)) if self.fading else 0.0
-
-    def range_m(self) -> float:
-        """Distance (m) at which the expected RSS equals the sensitivity."""
-        margin = self.tx_power_dbm - self.ref_loss_db - self.sensitivity_dbm
-        return float(self.ref_distance_m * 10.0 ** (margin / (10.0 * self.exponent)))
-
-
-DEFAULT_CHANNEL = ChannelParams()
 
 
 def expected_rss_dbm(distance_m, params: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:

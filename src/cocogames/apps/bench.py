@@ -14,7 +14,7 @@ caches excluded), reported as median, min and max wall time in seconds:
     square ROI of exactly the given number of 10 m cells with Gaussian weights, settle
     "braking" (the default). The reference path is timed too where it is affordable.
 ``swarm``
-    One whole-swarm stage of the ``scale`` preset (:func:`cocogames.scenarios.scale_scenario`)
+    One whole-swarm stage of the ``scale`` preset (:func:`cocogames.config.scale_scenario`)
     for n in {8, 64, 256, 1000}: ROI from the UEs, network step (fading draw, links, hop
     counts) and the controller (every UAV's local game and action) at t = 0, each repeat on a
     fresh simulator (the per-stage metrics are not part of it).
@@ -43,11 +43,11 @@ __all__ = ["Case", "local_instance", "roi_with_cells", "run_bench", "plot_scalin
 #: the paper's "under 50 ms for most cases" per stage (C++, 3-8 UAVs)
 PAPER_STAGE_S = 0.050
 
-FULL = dict(neighbors=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000), swarm=(8, 64, 256, 1000),
-            swarm_coverage=("default", "expected"), reference_neighbors=(1, 2, 4, 8), run=True,
+FULL = dict(neighbours=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000), swarm=(8, 64, 256, 1000),
+            swarm_coverage=("default", "expected"), reference_neighbours=(1, 2, 4, 8), run=True,
             run_reference=True, repeats=7)
-QUICK = dict(neighbors=(1, 8), cells=(1000,), swarm=(8, 64), swarm_coverage=("default",),
-             reference_neighbors=(1,), run=True, run_reference=False, repeats=3)
+QUICK = dict(neighbours=(1, 8), cells=(1000,), swarm=(8, 64), swarm_coverage=("default",),
+             reference_neighbours=(1,), run=True, run_reference=False, repeats=3)
 
 
 @dataclass
@@ -72,7 +72,7 @@ class Case:
 def roi_with_cells(n_cells: int, cell_size: float = 10.0):
     """A square-ish ROI of exactly ``n_cells`` cells centred on the origin, Gaussian weights
     with a standard deviation of a quarter of its side."""
-    from .roi import Roi
+    from cocogames.models.roi import Roi
     side = int(np.ceil(np.sqrt(n_cells)))
     ix = np.arange(n_cells)
     xy = (np.column_stack([ix % side, ix // side]) - (side - 1) / 2.0) * cell_size
@@ -82,11 +82,11 @@ def roi_with_cells(n_cells: int, cell_size: float = 10.0):
     return Roi(np.zeros(2), cov, 5.991464547107979, xy, w / w.sum(), float(cell_size))
 
 
-def local_instance(n_neighbors: int, n_cells: int, seed: int = 0):
-    """``(pos, vel, roi, hops)`` of one local game with ``n_neighbors`` neighbours (see the
+def local_instance(n_neighbours: int, n_cells: int, seed: int = 0):
+    """``(pos, vel, roi, hops)`` of one local game with ``n_neighbours`` neighbours (see the
     module docstring); player 0 is the UAV whose game it is."""
-    rng = np.random.default_rng([seed, n_neighbors, n_cells])
-    m = int(n_neighbors)
+    rng = np.random.default_rng([seed, n_neighbours, n_cells])
+    m = int(n_neighbours)
     ang = rng.uniform(0.0, 2.0 * np.pi, m)
     rad = 60.0 * np.sqrt(rng.uniform(0.05, 1.0, m))
     xy = np.vstack([[0.0, 0.0], np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])])
@@ -101,14 +101,14 @@ def local_stage_times(pos, vel, roi, hops, coverage: str, solver: str
                       ) -> tuple[float, float]:
     """(coverage time, mean-field time) of one local stage, seconds."""
     if solver == "fast":
-        from .fast import SwarmTables, solve_local
+        from cocogames.game.fast import SwarmTables, solve_local
         t0 = time.perf_counter()
         tables = SwarmTables.build(pos, vel, roi, settle="braking")
         t1 = time.perf_counter()
         res = solve_local(tables, np.arange(len(pos)), hops, coverage=coverage)
         return (t1 - t0) + res.build_time_s, res.solve_time_s
-    from .game import StageGame
-    from .solvers import mean_field
+    from cocogames.game.stage import StageGame
+    from cocogames.game.reference import mean_field
     t0 = time.perf_counter()
     game = StageGame.build(pos, vel, roi, hops, coverage, settle="braking")
     t1 = time.perf_counter()
@@ -117,10 +117,10 @@ def local_stage_times(pos, vel, roi, hops, coverage: str, solver: str
 
 
 def _swarm_once(n: int, coverage: str = "default") -> dict:
-    from .controllers import Observation
-    from .roi import Roi
-    from .scenarios import scale_scenario
-    from .simulate import Simulator
+    from cocogames.controllers import Observation
+    from cocogames.models.roi import Roi
+    from cocogames.config import scale_scenario
+    from cocogames.sim.simulator import Simulator
     sc = scale_scenario(n)
     if coverage != "default":
         sc = sc.replace(game__coverage=coverage)
@@ -139,12 +139,12 @@ def _swarm_once(n: int, coverage: str = "default") -> dict:
     return {"total": t3 - t0, "roi": t1 - t0, "network": t2 - t1, "games": t3 - t2,
             "n_cells": roi.n_cells, "coverage": sc.game.coverage, "k": sc.game.hops,
             "settle": sc.game.settle, "threads": sim.controller.threads,
-            "mean_neighborhood": float(((net.hops <= sc.game.hops) & off).sum(1).mean())}
+            "mean_neighbourhood": float(((net.hops <= sc.game.hops) & off).sum(1).mean())}
 
 
 def _default_run(solver: str) -> float:
-    from .scenarios import Scenario
-    from .simulate import simulate
+    from cocogames.config import Scenario
+    from cocogames.sim.simulator import simulate
     sc = Scenario()
     if solver != "fast":
         sc = sc.replace(game__solver=solver)
@@ -163,8 +163,8 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
     repeats : timed repeats per case (default 7, quick 3); the swarm case at n >= 1000 uses
         at most 3
     progress : called with each finished :class:`Case`
-    overrides : replace entries of the configuration (``neighbors``, ``cells``, ``swarm``,
-        ``reference_neighbors``, ``run``, ``run_reference``)
+    overrides : replace entries of the configuration (``neighbours``, ``cells``, ``swarm``,
+        ``reference_neighbours``, ``run``, ``run_reference``)
     """
     cfg = dict(QUICK if quick else FULL)
     cfg.update(overrides)
@@ -176,18 +176,18 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
         if progress is not None:
             progress(case)
 
-    local = [(m, 1000) for m in cfg["neighbors"]]
+    local = [(m, 1000) for m in cfg["neighbours"]]
     local += [(8, r) for r in cfg["cells"] if (8, r) not in local]
     for solver in ("fast", "reference"):
         for coverage in ("fixed", "expected"):
             for m, r in local:
-                if solver == "reference" and not (r <= 1000 and m in cfg["reference_neighbors"]):
+                if solver == "reference" and not (r <= 1000 and m in cfg["reference_neighbours"]):
                     continue
                 inst = local_instance(m, r)
                 local_stage_times(*inst, coverage, solver)  # warm-up
                 n_rep = reps if solver == "fast" else max(2, min(reps, 3))
                 t = np.array([local_stage_times(*inst, coverage, solver) for _ in range(n_rep)])
-                params = dict(solver=solver, coverage=coverage, neighbors=m, cells=r,
+                params = dict(solver=solver, coverage=coverage, neighbours=m, cells=r,
                               actions=49)
                 tag = f"{solver}/{coverage}/N{m}/R{r}"
                 done(Case("local", f"local/{tag}/coverage", dict(params, part="coverage"),
@@ -208,7 +208,7 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
             params = dict(n_uavs=n, n_cells=runs[0]["n_cells"], coverage=runs[0]["coverage"],
                           threads=runs[0]["threads"],
                           k=runs[0]["k"], settle=runs[0]["settle"],
-                          mean_neighborhood=float(np.mean([x["mean_neighborhood"]
+                          mean_neighbourhood=float(np.mean([x["mean_neighbourhood"]
                                                            for x in runs])),
                           network_median_s=float(np.median([x["network"] for x in runs])),
                           games_median_s=float(np.median([x["games"] for x in runs])))
@@ -340,7 +340,7 @@ def markdown_summary(result: dict) -> str:
 
     lines = ["| local stage | coverage (ms) | mean field (ms) | total (ms) | 50 ms / total |",
              "|---|---|---|---|---|"]
-    locals_ = sorted({(c["params"]["solver"], c["params"]["coverage"], c["params"]["neighbors"],
+    locals_ = sorted({(c["params"]["solver"], c["params"]["coverage"], c["params"]["neighbours"],
                        c["params"]["cells"]) for c in result["cases"] if c["group"] == "local"},
                      key=lambda k: (k[0] != "fast", k[1] != "fixed", k[3], k[2]))
     for solver, cov, m, r in locals_:
@@ -354,7 +354,7 @@ def markdown_summary(result: dict) -> str:
         if c["group"] == "swarm":
             p = c["params"]
             lines.append(f"| n = {p['n_uavs']} | {p.get('coverage', '')} | {p['n_cells']} "
-                         f"| {p['mean_neighborhood']:.1f} "
+                         f"| {p['mean_neighbourhood']:.1f} "
                          f"| {1e3 * p['network_median_s']:.1f} | {1e3 * p['games_median_s']:.0f} "
                          f"| {ms(c['name'])} |")
     runs = [c for c in result["cases"] if c["group"] == "run"]

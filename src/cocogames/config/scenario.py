@@ -1,0 +1,213 @@
+"""Scenarios: every parameter of a run in one frozen, validated object (SPEC §1, §7).
+
+A :class:`Scenario` is built in code (``Scenario(preset="moving", swarm=SwarmParams(n_uavs=8))``)
+or from a TOML file (:func:`load_scenario`); both go through the same checks. Files name their
+sections ``[scenario]``, ``[swarm]``, ``[ues]``, ``[game]``, ``[channel]``, ``[roi]``, ...
+
+A preset (:class:`Preset`) is a named set of defaults: the duration, the UEs' motion model and,
+for ``scale``, a UE population, ROI and start grid that grow with the swarm. Every field a
+preset decides is ``None`` until the scenario is built, and then resolved, so
+``Scenario(preset="scale", swarm=SwarmParams(n_uavs=1000))`` is the scaled scenario and a
+field set explicitly always wins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .schema import ConfigError, check, from_dict, suggest, to_dict
+from .sections import (AdaptiveParams, ChannelParams, DiskParams, GameParams, NetworkParams,
+                       Ns3Params, RoiParams, SwarmParams, UeParams, choice)
+
+__all__ = ["Preset", "PRESETS", "PRESET_FIELDS", "SCALE_SPACING", "Scenario", "load_scenario",
+           "scale_scenario", "scenario_to_toml"]
+
+#: the ``scale`` preset's UAV start-grid pitch (m), also the side of the ROI area per UAV
+SCALE_SPACING = 50.0
+_CHI2_95 = 5.991464547107979  # chi2 with 2 dof at 0.95, the default ROI level
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named scenario kind: the defaults it gives the fields it decides.
+
+    duration: simulated time (s); ue_motion: a :data:`~cocogames.config.sections.UE_MOTIONS`
+    model; spacing: the UAVs' start-grid pitch (m); grows: whether the UEs (count and spread)
+    grow with the number of UAVs at constant density (``scale``).
+    """
+
+    name: str
+    duration: float
+    ue_motion: str = "static"
+    spacing: float = 2.0
+    grows: bool = False
+
+    def ue_defaults(self, n_uavs: int) -> tuple[int, tuple[float, float]]:
+        """``(n_ues, spread)`` for a swarm of ``n_uavs``.
+
+        ``scale``: ``n_ues = n_uavs`` and spread ``(2, 1) * spacing * sqrt(n / (2 pi chi2))``
+        m, so that the ROI's 95 % ellipse (area ``pi chi2 sigma_x sigma_y``) holds about
+        ``spacing²`` per UAV: 25 cells of 10 m per UAV (8 UAVs: ~200 cells; 1000: ~25,000).
+        Otherwise 5 UEs spread (60, 30) m.
+        """
+        if not self.grows:
+            return 5, (60.0, 30.0)
+        sy = self.spacing * math.sqrt(n_uavs / (2.0 * math.pi * _CHI2_95))
+        return int(n_uavs), (2.0 * sy, sy)
+
+
+#: the presets by name. ``scale``: stationary UEs, one per UAV, a ROI and a 50 m start grid
+#: (just inside the 51.5 m expected link range) that grow with n, 20 s. At 50 m each UAV hears
+#: its grid neighbours about half the time, the network is mostly one component, and a 3-hop
+#: neighbourhood holds ~20 UAVs whatever n is, so the work per local game stays bounded.
+PRESETS = {
+    "stationary": Preset("stationary", 40.0),
+    "moving": Preset("moving", 80.0, ue_motion="goal_walk"),
+    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True),
+}
+
+#: the fields a preset decides (``section.field``); :meth:`Scenario.with_preset` clears them
+PRESET_FIELDS = ("duration", "swarm.spacing", "ues.n_ues", "ues.spread", "ues.motion")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines one run.
+
+    preset: a name of :data:`PRESETS`: "stationary", "moving" or "scale" (see
+    :class:`Preset`); duration: simulated time (s; None = the preset's 40/80/20 s);
+    seed: the one seed every random stream derives from; stage_period: tau, the game is solved
+    every tau s; dt: integration step (s); controller: which controller flies the UAVs, a
+    name of the controller registry or ``package.module:Class``; backend: the network model, a
+    name of the backend registry ("analytic", embedded; "ns3", packet-level, needs the ns3
+    extra) or ``package.module:Class``; the ``network`` and ``ns3`` sections hold their
+    options. Plug-in names are checked when the plug-in is built
+    (:mod:`cocogames.config.plugins`).
+    """
+
+    preset: str = "stationary"
+    duration: float | None = None
+    seed: int = 0
+    stage_period: float = 1.0
+    dt: float = 0.1
+    controller: str = "coco"
+    backend: str = "analytic"
+    swarm: SwarmParams = field(default_factory=SwarmParams)
+    ues: UeParams = field(default_factory=UeParams)
+    game: GameParams = field(default_factory=GameParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
+    roi: RoiParams = field(default_factory=RoiParams)
+    network: NetworkParams = field(default_factory=NetworkParams)
+    disk: DiskParams = field(default_factory=DiskParams)
+    adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
+    ns3: Ns3Params = field(default_factory=Ns3Params)
+
+    def __post_init__(self):
+        choice(self.preset, tuple(PRESETS), "scenario.preset")
+        preset = PRESETS[self.preset]
+        if self.duration is None:
+            object.__setattr__(self, "duration", preset.duration)
+        check(isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
+              and self.duration > 0, "scenario.duration",
+              f"must be a positive number of seconds, got {self.duration}")
+        check(isinstance(self.seed, int) and self.seed >= 0, "scenario.seed",
+              f"must be a whole number >= 0, got {self.seed}")
+        check(self.stage_period > 0, "scenario.stage_period", "must be > 0 s")
+        check(0 < self.dt <= self.stage_period, "scenario.dt", "must be in (0, stage_period]")
+        for key in ("controller", "backend"):
+            value = getattr(self, key)
+            check(isinstance(value, str) and value.strip() != "", f"scenario.{key}",
+                  f"must name a {key}, got {value!r}")
+        if self.swarm.spacing is None:
+            object.__setattr__(self, "swarm", dataclasses.replace(self.swarm,
+                                                                  spacing=preset.spacing))
+        n_ues, spread = preset.ue_defaults(self.swarm.n_uavs)
+        ues = {k: v for k, v in (("n_ues", n_ues), ("spread", spread),
+                                 ("motion", preset.ue_motion))
+               if getattr(self.ues, k) is None}
+        if ues:
+            object.__setattr__(self, "ues", dataclasses.replace(self.ues, **ues))
+
+    @property
+    def n_stages(self) -> int:
+        """Number of decisions: one at t = 0, tau, ..., duration (the last is not executed)."""
+        return int(math.floor(self.duration / self.stage_period + 1e-9)) + 1
+
+    def replace(self, **changes) -> "Scenario":
+        """A copy with top-level fields or ``section__field`` entries changed."""
+        top, nested = {}, {}
+        for key, value in changes.items():
+            if "__" in key:
+                sec, name = key.split("__", 1)
+                nested.setdefault(sec, {})[name] = value
+            else:
+                top[key] = value
+        for sec, values in nested.items():
+            top[sec] = dataclasses.replace(getattr(self, sec), **values)
+        return dataclasses.replace(self, **top)
+
+    def with_preset(self, preset: str) -> "Scenario":
+        """The same scenario under another preset: the fields the preset decides
+        (:data:`PRESET_FIELDS`) take the new preset's values, everything else is kept."""
+        cleared = {key.replace(".", "__"): None for key in PRESET_FIELDS}
+        return self.replace(preset=preset, **cleared)
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str | None = None) -> "Scenario":
+        """Build from the file layout: a ``[scenario]`` table plus one table per section."""
+        where = f" in {source}" if source else ""
+        sections = {f.name for f in dataclasses.fields(cls)
+                    if f.default_factory is not dataclasses.MISSING}
+        flat = {}
+        for key, value in data.items():
+            if key == "scenario":
+                if not isinstance(value, dict):
+                    raise ConfigError(f"[scenario] must be a table{where}")
+                flat.update(value)
+            elif key in sections:
+                flat[key] = value
+            else:
+                raise ConfigError(f"unknown section or key {key!r}{where}"
+                                  f"{suggest(key, sections | {'scenario'})}")
+        return from_dict(cls, flat, "", source, root="scenario")
+
+    def to_dict(self) -> dict:
+        """The file layout of :meth:`from_dict` (``duration`` resolved)."""
+        d = to_dict(self)
+        top = {k: d.pop(k) for k in list(d) if not isinstance(d[k], dict)}
+        return {"scenario": top, **d}
+
+
+def scale_scenario(n_uavs: int, **changes) -> Scenario:
+    """``Scenario(preset="scale")`` for ``n_uavs`` UAVs (see :class:`Preset`); ``changes`` go to
+    :meth:`Scenario.replace` (e.g. ``seed=3``)."""
+    base = Scenario(preset="scale", swarm=SwarmParams(n_uavs=int(n_uavs)))
+    return base.replace(**changes) if changes else base
+
+
+def load_scenario(path) -> Scenario:
+    """Read a scenario TOML file; errors name the file and the offending key."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read scenario file {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+    return Scenario.from_dict(data, source=str(path))
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The fully resolved scenario as TOML; ``load_scenario`` reads it back to an equal object."""
+    import tomli_w
+    header = ("# cocogames scenario, fully resolved. Repeat the run with: coco run <this file>\n"
+              "# Units: metres, seconds, m/s, m/s², dBm, dB.\n")
+    return header + tomli_w.dumps(scenario.to_dict())
+
+

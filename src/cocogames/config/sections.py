@@ -1,0 +1,354 @@
+"""The sections of a scenario: one frozen, validated dataclass per TOML table, and every mode
+list and default of the package (SPEC §1, §7).
+
+This module is the one source of defaults: controllers, games and solvers built with no
+arguments read theirs from here, so code and files cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .schema import ConfigError, check, suggest
+
+__all__ = [
+    "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "UE_MOTIONS",
+    "ChannelParams", "RoiParams", "SwarmParams", "UeParams", "GameParams", "NetworkParams",
+    "DiskParams", "AdaptiveParams", "Ns3Params", "DEFAULT_CHANNEL", "choice",
+]
+
+COVERAGE_MODES = ("fixed", "expected")
+SOLVE_MODES = ("distributed", "centralized")
+SETTLE_MODES = ("braking", "effort", "braking+effort", "none")
+AVOIDANCE = ("orca", "none")
+NS3_MOTIONS = ("glide", "hold")
+#: how the UEs move: standing still, or holding then walking to goals (world.ues)
+UE_MOTIONS = ("static", "goal_walk")
+
+
+def choice(value: str, options, key: str) -> None:
+    """Raise a :class:`ConfigError` about ``key`` unless ``value`` is one of ``options``."""
+    if value not in options:
+        raise ConfigError(f"{key}: {value!r} is not one of {', '.join(options)}"
+                          f"{suggest(str(value), options)}")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class ChannelParams:
+    """Parameters of the log-distance channel.
+
+    Attributes
+    ----------
+    tx_power_dbm : float
+        Transmit power ``T0`` in dBm (NS-3 WifiPhy default 16.0206 dBm).
+    ref_loss_db : float
+        Loss ``L0`` at the reference distance, dB (NS-3 LogDistance default, Friis at 5.15 GHz).
+    exponent : float
+        Path-loss exponent ``n_ple`` (dimensionless).
+    ref_distance_m : float
+        Reference distance ``d0`` in metres; also the distance floor.
+    fading_var_db2 : float
+        Variance of the zero-mean Gaussian fading ``F`` in dB².
+    sensitivity_dbm : float
+        Receiver sensitivity ``S`` in dBm: a UAV-UAV link exists when its RSS >= S.
+    fading : bool
+        Whether sampled links and the faded metric include fading at all.
+    """
+
+    tx_power_dbm: float = 16.0206
+    ref_loss_db: float = 46.6777
+    exponent: float = 3.0
+    ref_distance_m: float = 1.0
+    fading_var_db2: float = 32.0
+    sensitivity_dbm: float = -82.0
+    fading: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("tx_power_dbm", "ref_loss_db", "exponent", "ref_distance_m",
+                     "fading_var_db2", "sensitivity_dbm"):
+            value = getattr(self, name)
+            check(_finite(value), f"channel.{name}", f"must be a finite number, got {value!r}")
+        check(self.exponent > 0, "channel.exponent", f"must be > 0, got {self.exponent}")
+        check(self.ref_distance_m > 0, "channel.ref_distance_m",
+              f"must be > 0 m, got {self.ref_distance_m}")
+        check(self.fading_var_db2 >= 0, "channel.fading_var_db2",
+              f"must be >= 0 dB², got {self.fading_var_db2}")
+
+    @property
+    def fading_std_db(self) -> float:
+        """Standard deviation of the fading in dB (0 when fading is off)."""
+        return float(math.sqrt(self.fading_var_db2)) if self.fading else 0.0
+
+    def range_m(self) -> float:
+        """Distance (m) at which the expected RSS equals the sensitivity."""
+        margin = self.tx_power_dbm - self.ref_loss_db - self.sensitivity_dbm
+        return float(self.ref_distance_m * 10.0 ** (margin / (10.0 * self.exponent)))
+
+
+
+DEFAULT_CHANNEL = ChannelParams()
+
+
+@dataclass(frozen=True)
+class RoiParams:
+    """How the ROI is built from UE positions.
+
+    Attributes
+    ----------
+    cell_size : float
+        Side of a square cell, metres.
+    level : float
+        Probability mass of the concentration ellipse, in (0, 1).
+    sigma_min : float
+        Floor added to the covariance diagonal as ``sigma_min**2``, metres.
+    """
+
+    cell_size: float = 10.0
+    level: float = 0.95
+    sigma_min: float = 10.0
+
+    def __post_init__(self) -> None:
+        check(_finite(self.cell_size) and self.cell_size > 0, "roi.cell_size",
+              f"must be > 0 m, got {self.cell_size}")
+        check(_finite(self.level) and 0.0 < self.level < 1.0, "roi.level",
+              f"must be in (0, 1), got {self.level}")
+        check(_finite(self.sigma_min) and self.sigma_min >= 0, "roi.sigma_min",
+              f"must be >= 0 m, got {self.sigma_min}")
+
+
+@dataclass(frozen=True)
+class SwarmParams:
+    """The UAVs.
+
+    n_uavs: count; altitude: flight height (m); spacing: start-grid pitch (m; omitted = the
+    preset's: 2 m, or 50 m for ``scale``); v_max: per-axis speed limit (m/s); accel_max: largest acceleration per axis (m/s²);
+    accel_step: action-grid step (m/s²).
+    """
+
+    n_uavs: int = 5
+    altitude: float = 20.0
+    spacing: float | None = None
+    v_max: float = 5.0
+    accel_max: float = 3.0
+    accel_step: float = 1.0
+
+    def __post_init__(self):
+        check(self.n_uavs >= 1, "swarm.n_uavs", f"need at least one UAV, got {self.n_uavs}")
+        check(self.altitude >= 0, "swarm.altitude", f"must be >= 0 m, got {self.altitude}")
+        check(self.spacing is None or self.spacing > 0, "swarm.spacing", f"must be > 0 m, got {self.spacing}")
+        check(self.v_max > 0, "swarm.v_max", f"must be > 0 m/s, got {self.v_max}")
+        check(self.accel_max > 0, "swarm.accel_max", f"must be > 0 m/s², got {self.accel_max}")
+        check(0 < self.accel_step <= self.accel_max, "swarm.accel_step",
+              f"must be in (0, accel_max], got {self.accel_step}")
+        ratio = self.accel_max / self.accel_step
+        check(abs(ratio - round(ratio)) < 1e-9, "swarm.accel_step",
+              "accel_max must be a whole multiple of accel_step")
+
+
+@dataclass(frozen=True)
+class UeParams:
+    """The user equipment (UEs).
+
+    n_ues: count (omitted = the preset's: 5, or n_uavs for ``scale``); height: antenna height
+    (m); spread: std of the initial positions in x, y (m; omitted = the preset's: (60, 30), or
+    grown with n for ``scale``); motion: "static" (the UEs stand still) or "goal_walk" (they
+    hold, then walk to goals; omitted = the preset's: "goal_walk" for ``moving``);
+    speed: walking speed of ``goal_walk`` (m/s); hold: time before they start (s);
+    goal_distance: distance of the goal centre from the origin (m); goal_spread: std of the
+    goals around it (m); avoidance: "orca" (UE-UE collision avoidance) or "none";
+    radius: UE radius for ORCA (m).
+    """
+
+    n_ues: int | None = None
+    height: float = 1.5
+    spread: tuple[float, float] | None = None
+    motion: str | None = None
+    speed: float = 1.5
+    hold: float = 10.0
+    goal_distance: float = 100.0
+    goal_spread: float = 30.0
+    avoidance: str = "orca"
+    radius: float = 1.0
+
+    def __post_init__(self):
+        check(self.n_ues is None or self.n_ues >= 1, "ues.n_ues",
+              f"need at least one UE, got {self.n_ues}")
+        check(self.spread is None or all(s >= 0 for s in self.spread), "ues.spread",
+              "must be >= 0 m")
+        if self.motion is not None:
+            choice(self.motion, UE_MOTIONS, "ues.motion")
+        check(self.speed >= 0, "ues.speed", f"must be >= 0 m/s, got {self.speed}")
+        check(self.hold >= 0, "ues.hold", f"must be >= 0 s, got {self.hold}")
+        check(self.goal_spread >= 0, "ues.goal_spread", "must be >= 0 m")
+        check(self.radius > 0, "ues.radius", "must be > 0 m")
+        choice(self.avoidance, AVOIDANCE, "ues.avoidance")
+
+
+@dataclass(frozen=True)
+class GameParams:
+    """The CoCo stage game and its solver.
+
+    hop_limit: k, the neighbourhood hop limit (N_i = the UAVs within k hops of i); alpha_a, alpha_b: weights of coverage and pairwise RSS;
+    coverage: "fixed" (neighbours held at their coasting predictions inside the coverage max;
+    the default, chosen by measurement: same final RSS as "expected", ~40x cheaper) or
+    "expected" (exact expectation of the max under the neighbours' marginals), SPEC §6;
+    solve: "distributed" or "centralized";
+    settle: how chattering is prevented (SPEC §5): "braking" evaluates each action at the point
+    where the UAV could come to rest braking at the largest acceleration, "effort" subtracts
+    effort_weight·|a|² (dB per (m/s²)²), "braking+effort" does both, "none" is the plain myopic
+    one-stage prediction of the paper;
+    rest_tolerance_db: actions whose expected payoff is within this many dB of the best count
+    as tied when the executed action is chosen, and ties go to the action that brings the UAV
+    closest to rest (0 breaks exact ties only);
+    tol, max_sweeps: mean-field stopping rule (max |ΔQ| per sweep; sweep cap);
+    solver: the stage solver, a name of the solver registry (``cocogames.game.reference`` entry
+    points) or ``package.module:Class``: "fast" (:mod:`cocogames.game.fast`, locality and
+    compiled kernels) or "reference" (:mod:`cocogames.game.reference`, the plain
+    transcription); both give the same marginals (to 1e-9) and actions;
+    threads: local games solved in parallel threads (0 = one per core).
+    """
+
+    hop_limit: int = 3
+    alpha_a: float = 1.0
+    alpha_b: float = 0.001
+    coverage: str = "fixed"
+    solve: str = "distributed"
+    settle: str = "braking"
+    effort_weight: float = 0.01
+    rest_tolerance_db: float = 0.02
+    tol: float = 1e-6
+    max_sweeps: int = 200
+    solver: str = "fast"
+    threads: int = 0
+
+    def __post_init__(self):
+        check(self.hop_limit >= 1, "game.hop_limit", f"must be >= 1, got {self.hop_limit}")
+        check(self.alpha_a >= 0, "game.alpha_a", "must be >= 0")
+        check(self.alpha_b >= 0, "game.alpha_b", "must be >= 0")
+        choice(self.coverage, COVERAGE_MODES, "game.coverage")
+        choice(self.solve, SOLVE_MODES, "game.solve")
+        choice(self.settle, SETTLE_MODES, "game.settle")
+        check(isinstance(self.solver, str) and self.solver.strip() != "", "game.solver",
+              "must name a stage solver")
+        check(self.threads >= 0, "game.threads", f"must be >= 0 (0 = one per core), got "
+              f"{self.threads}")
+        check(self.effort_weight >= 0, "game.effort_weight", "must be >= 0")
+        check(self.rest_tolerance_db >= 0, "game.rest_tolerance_db", "must be >= 0 dB")
+        check(self.tol > 0, "game.tol", "must be > 0")
+        check(self.max_sweeps >= 1, "game.max_sweeps", "must be >= 1")
+
+
+@dataclass(frozen=True)
+class NetworkParams:
+    """The embedded ``analytic`` network.
+
+    link_hold: seconds a link stays in the routing view after it was last heard. The default,
+    6 s, is OLSR's default neighbour hold time (3 x the 2 s HELLO interval): a link survives
+    a few unlucky fading draws, as it does in OLSR. 0 gives the instantaneous faded graph.
+    """
+
+    link_hold: float = 6.0
+
+    def __post_init__(self):
+        check(self.link_hold >= 0, "network.link_hold", f"must be >= 0 s, got {self.link_hold}")
+
+
+@dataclass(frozen=True)
+class DiskParams:
+    """The disk-model baseline: radius of a neighbourhood (m)."""
+
+    radius: float = 60.0
+
+    def __post_init__(self):
+        check(self.radius > 0, "disk.radius", f"must be > 0 m, got {self.radius}")
+
+
+@dataclass(frozen=True)
+class AdaptiveParams:
+    """The ``adaptive`` and ``lloyd`` baselines (Schwager, Rus, Slotine, IJRR 2009; SPEC §8).
+
+    Both are single integrators, speed-limited by ``swarm.v_max``: ``u_i = K (C_hat_i - p_i)``
+    toward the centroid of robot i's Voronoi cell on the ROI grid. ``lloyd`` uses the true
+    density and only reads ``gain``. Units follow from a dimensionless density (a Gaussian with
+    peak 1) and positions in metres; see ``docs/baselines.md``.
+
+    gain: ``K``, control gain (1/s); with the 1 s stage, ``gain = 1`` is one Lloyd step per
+    stage, and the held command is stable for ``gain * stage_period < 2``.
+    adapt_gain: ``Gamma``, adaptation gain (scalar times identity), 1/m⁴.
+    gamma: weight of the data term ``gamma (Lambda_i a_i - lambda_i)``, m⁴/s².
+    zeta: weight of the consensus term ``zeta sum_j l_ij (a_i - a_j)``, m³/s (per metre of
+    shared Voronoi edge).
+    a_min: lower bound of every parameter, the projection's floor (dimensionless, > 0).
+    a_init: initial value of every parameter (dimensionless, >= a_min).
+    basis_per_axis: Gaussian basis functions per axis over the ROI ellipse's bounding rectangle in
+    its principal frame (m = basis_per_axis²).
+    basis_width: standard deviation of a basis function, as a multiple of the centre spacing.
+    data_weight: ``w``, the data-collection weight while data are collected (dimensionless).
+    data_window: time (s) after which ``w(t) = 0``; omit (None) to collect for the whole run.
+    consensus: whether the consensus term between Voronoi neighbours is on.
+    """
+
+    gain: float = 1.0
+    adapt_gain: float = 1.0e-7
+    gamma: float = 1.0e7
+    zeta: float = 1.0e6
+    a_min: float = 0.01
+    a_init: float = 0.01
+    basis_per_axis: int = 5
+    basis_width: float = 0.75
+    data_weight: float = 1.0
+    data_window: float | None = None
+    consensus: bool = True
+
+    def __post_init__(self):
+        check(self.gain > 0, "adaptive.gain", f"must be > 0 1/s, got {self.gain}")
+        check(self.adapt_gain > 0, "adaptive.adapt_gain", f"must be > 0 1/m⁴, got {self.adapt_gain}")
+        check(self.gamma >= 0, "adaptive.gamma", f"must be >= 0 m⁴/s², got {self.gamma}")
+        check(self.zeta >= 0, "adaptive.zeta", f"must be >= 0 m³/s, got {self.zeta}")
+        check(self.a_min > 0, "adaptive.a_min", f"must be > 0, got {self.a_min}")
+        check(self.a_init >= self.a_min, "adaptive.a_init",
+              f"must be >= a_min ({self.a_min}), got {self.a_init}")
+        check(isinstance(self.basis_per_axis, int) and self.basis_per_axis >= 1,
+              "adaptive.basis_per_axis", f"must be a whole number >= 1, got {self.basis_per_axis}")
+        check(self.basis_width > 0, "adaptive.basis_width", f"must be > 0, got {self.basis_width}")
+        check(self.data_weight >= 0, "adaptive.data_weight", f"must be >= 0, got {self.data_weight}")
+        check(self.data_window is None or self.data_window >= 0, "adaptive.data_window",
+              f"must be >= 0 s (or omitted), got {self.data_window}")
+        check(isinstance(self.consensus, bool), "adaptive.consensus",
+              f"must be true or false, got {self.consensus!r}")
+
+
+@dataclass(frozen=True)
+class Ns3Params:
+    """The NS-3 backend's OLSR timers (used only when ``backend = "ns3"``).
+
+    hello_interval: OLSR HELLO period (s); tc_interval: OLSR TC period (s); NS-3 holds a
+    neighbour for 3 x hello_interval and a topology entry for 3 x tc_interval after the last
+    message that refreshed it. NS-3's defaults (2 s, 5 s) let a broken link live up to 6 s and a
+    stale topology entry up to 15 s, several stages of a 1 Hz game; the defaults here (0.25 s,
+    0.5 s) hold a neighbour 0.75 s, less than one stage, and a topology entry 1.5 s (see
+    docs/ns3.md for the measured staleness).
+    warmup: seconds OLSR runs at the first stage's positions before the first table is read
+    (with the default timers OLSR converges in about 1.5 s; NS-3's own 2 s / 5 s need ~15 s);
+    motion: how the UAVs move inside a stage in NS-3, "glide" (straight line from the previous
+    stage's position, arriving at the read) or "hold" (jump, then stand still for the stage).
+    """
+
+    hello_interval: float = 0.25
+    tc_interval: float = 0.5
+    warmup: float = 3.0
+    motion: str = "glide"
+
+    def __post_init__(self):
+        check(math.isfinite(self.hello_interval) and self.hello_interval > 0,
+              "ns3.hello_interval", f"must be > 0 s, got {self.hello_interval}")
+        check(math.isfinite(self.tc_interval) and self.tc_interval > 0,
+              "ns3.tc_interval", f"must be > 0 s, got {self.tc_interval}")
+        check(math.isfinite(self.warmup) and self.warmup >= 0, "ns3.warmup",
+              f"must be >= 0 s, got {self.warmup}")
+        choice(self.motion, NS3_MOTIONS, "ns3.motion")

@@ -1,0 +1,128 @@
+"""A finished run (:class:`SimulationResult`) and its files: ``config.toml``, ``metrics.parquet``, ``trajectory.parquet``,
+``summary.json``, ``trajectory.png`` and ``rss.png``; each written atomically."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cocogames.config import Scenario, load_scenario, scenario_to_toml
+from cocogames.io.files import (prepare_output_dir, save_figure, write_json, write_parquet,
+                                write_text)
+from cocogames.models.roi import Roi
+
+__all__ = ["RUN_FILES", "SimulationResult", "write_run", "run_is_complete", "load_run"]
+
+RUN_FILES = ("config.toml", "metrics.parquet", "trajectory.parquet", "summary.json",
+             "trajectory.png", "rss.png")
+
+
+@dataclass
+class SimulationResult:
+    """A finished run: tidy per-stage metrics and trajectories, plus what the plots need.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    metrics : pandas.DataFrame, one row per stage, columns :data:`cocogames.sim.metrics.METRIC_COLUMNS`
+    trajectory : pandas.DataFrame, one row per agent per stage: ``t, kind, id, x, y, z, vx, vy``
+    final_links : ``[n, n]`` bool, the last stage's one-hop links
+    rois : list of Roi, one per stage
+    wall_time_s : float
+    """
+
+    scenario: Scenario
+    metrics: pd.DataFrame
+    trajectory: pd.DataFrame
+    final_links: np.ndarray
+    rois: list = field(repr=False)
+    wall_time_s: float = 0.0
+
+    def summary(self) -> dict:
+        """The headline numbers of the run (what ``summary.json`` holds)."""
+        m = self.metrics
+        tail = m[m["t"] >= m["t"].iloc[-1] - 5.0 + 1e-9]
+        return {
+            "scenario": self.scenario.preset,
+            "controller": self.scenario.controller,
+            "backend": self.scenario.backend,
+            "n_uavs": self.scenario.swarm.n_uavs,
+            "n_ues": self.scenario.ues.n_ues,
+            "seed": self.scenario.seed,
+            "duration_s": self.scenario.duration,
+            "n_stages": int(len(m)),
+            "initial_avg_ue_rss_dbm": float(m["avg_ue_rss_dbm"].iloc[0]),
+            "final_avg_ue_rss_dbm": float(m["avg_ue_rss_dbm"].iloc[-1]),
+            "rss_gain_db": float(m["avg_ue_rss_dbm"].iloc[-1] - m["avg_ue_rss_dbm"].iloc[0]),
+            "final_avg_ue_rss_faded_dbm": float(m["avg_ue_rss_faded_dbm"].iloc[-1]),
+            "mean_payoff": float(m["mean_payoff"].mean()),
+            "final_mean_payoff": float(m["mean_payoff"].iloc[-1]),
+            "final_connected_fraction": float(m["connected_fraction"].iloc[-1]),
+            "min_connected_fraction": float(m["connected_fraction"].min()),
+            "mean_stage_time_s": float(m["stage_time_s"].mean()),
+            "mean_speed_last_5s": float(tail["mean_speed"].mean()),
+            "all_converged": bool(m["converged"].fillna(True).astype(bool).all()),
+            "wall_time_s": float(self.wall_time_s),
+            "final_links": np.argwhere(np.triu(self.final_links)).tolist(),
+        }
+
+    def write(self, out_dir, force: bool = False) -> Path:
+        """Write the run's files into ``out_dir`` (see :func:`write_run`)."""
+        return write_run(self, out_dir, force=force)
+
+
+def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Path:
+    """Write every output of ``result`` (a :class:`SimulationResult`).
+
+    ``summary.json`` is written last, so its presence marks a complete run.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cocogames.io.plots import plot_rss, plot_trajectory
+
+    out = prepare_output_dir(out_dir, force=force)
+    write_text(out / "config.toml", scenario_to_toml(result.scenario))
+    write_parquet(out / "metrics.parquet", result.metrics)
+    write_parquet(out / "trajectory.parquet", result.trajectory)
+    if figures:
+        for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss)):
+            fig = draw(result)
+            save_figure(out / name, fig)
+            plt.close(fig)
+    write_json(out / "summary.json", result.summary())
+    return out
+
+
+def run_is_complete(out_dir, figures: bool = True) -> bool:
+    """Whether ``out_dir`` holds every file of a finished run."""
+    names = RUN_FILES if figures else tuple(n for n in RUN_FILES if not n.endswith(".png"))
+    return all((Path(out_dir) / n).is_file() for n in names)
+
+
+def load_run(out_dir):
+    """Read a run folder back into a :class:`SimulationResult`.
+
+    The ROIs of the first and last stage are rebuilt from the recorded UE positions (the ROI is
+    a deterministic function of them); the others are not kept.
+    """
+    import json
+
+    out = Path(out_dir)
+    scenario = load_scenario(out / "config.toml")
+    metrics = pd.read_parquet(out / "metrics.parquet")
+    traj = pd.read_parquet(out / "trajectory.parquet")
+    summary = json.loads((out / "summary.json").read_text())
+    n = scenario.swarm.n_uavs
+    links = np.zeros((n, n), dtype=bool)
+    for i, j in summary.get("final_links", []):
+        links[i, j] = links[j, i] = True
+    r = scenario.roi
+    ue = traj[traj["kind"] == "ue"]
+    rois = [Roi.from_ue_positions(ue[ue["t"] == t][["x", "y"]].to_numpy(), r.cell_size, r.level,
+                                  r.sigma_min) for t in (ue["t"].min(), ue["t"].max())]
+    return SimulationResult(scenario, metrics, traj, links, rois, summary.get("wall_time_s", 0.0))

@@ -1,0 +1,100 @@
+"""The UEs and how they move: one motion model per :data:`~cocogames.config.sections.UE_MOTIONS`
+entry, chosen by ``[ues] motion``.
+
+``static``: the UEs stand where they start. ``goal_walk``: they stand for ``hold`` s, then walk
+to their goals at ``speed``, avoiding each other with ORCA (pyrvo) unless ``avoidance = "none"``.
+Start positions and goals come from the scenario seed's UE stream, so they do not depend on the
+motion model, the controller or the network.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config.streams import UE_STREAM
+
+__all__ = ["UeMotion", "StaticUes", "GoalWalk", "UE_MOTION_MODELS", "make_ue_motion",
+           "initial_ue_positions", "ue_goals"]
+
+
+def initial_ue_positions(scenario) -> np.ndarray:
+    """UE starting positions ``[m, 3]`` (metres) ~ N(0, diag(spread²)), from the scenario seed."""
+    rng = np.random.default_rng([scenario.seed, UE_STREAM, 0])
+    u = scenario.ues
+    xy = rng.normal(0.0, 1.0, size=(u.n_ues, 2)) * np.asarray(u.spread)
+    return np.column_stack([xy, np.full(u.n_ues, u.height)])
+
+
+def ue_goals(scenario) -> np.ndarray:
+    """Goals ``[m, 2]`` of ``goal_walk``: N(g, goal_spread² I) with |g| = goal_distance."""
+    rng = np.random.default_rng([scenario.seed, UE_STREAM, 1])
+    u = scenario.ues
+    angle = rng.uniform(0.0, 2.0 * np.pi)
+    g = u.goal_distance * np.array([np.cos(angle), np.sin(angle)])
+    return g + rng.normal(0.0, u.goal_spread, size=(u.n_ues, 2))
+
+
+class UeMotion:
+    """A UE motion model: ``pos`` ``[m, 3]`` (metres) now, :meth:`advance` moves it on."""
+
+    def __init__(self, scenario):
+        self.scenario = scenario
+        self.pos = initial_ue_positions(scenario)
+
+    def advance(self, t: float, duration: float) -> None:
+        """Advance the UEs from time ``t`` by ``duration`` seconds."""
+
+
+class StaticUes(UeMotion):
+    """UEs that stand still."""
+
+
+class GoalWalk(UeMotion):
+    """UEs that hold for ``ues.hold`` s, then walk to their goals at ``ues.speed``."""
+
+    def __init__(self, scenario):
+        super().__init__(scenario)
+        self.goals = ue_goals(scenario)
+        self._sim = self._make_orca() if scenario.ues.avoidance == "orca" else None
+
+    def _make_orca(self):
+        import pyrvo
+        u = self.scenario.ues
+        # time step, neighbour distance, max neighbours, time horizons, radius, max speed
+        sim = pyrvo.RVOSimulator(self.scenario.dt, 15.0, 10, 5.0, 5.0, u.radius, u.speed)
+        for x, y, _ in self.pos:
+            sim.add_agent((float(x), float(y)))
+        return sim
+
+    def _preferred_velocity(self) -> np.ndarray:
+        delta = self.goals - self.pos[:, :2]
+        dist = np.linalg.norm(delta, axis=1, keepdims=True)
+        speed = self.scenario.ues.speed
+        step = np.where(dist > 1e-9, delta / np.maximum(dist, 1e-12), 0.0)
+        return step * np.minimum(speed, dist / self.scenario.dt)
+
+    def advance(self, t: float, duration: float) -> None:
+        dt = self.scenario.dt
+        steps = max(1, int(round(duration / dt)))
+        for s in range(steps):
+            if t + s * dt < self.scenario.ues.hold - 1e-9:
+                continue
+            pref = self._preferred_velocity()
+            if self._sim is None:
+                self.pos[:, :2] += pref * dt
+                continue
+            for i, (vx, vy) in enumerate(pref):
+                self._sim.set_agent_pref_velocity(i, (float(vx), float(vy)))
+            self._sim.do_step()
+            for i in range(self.pos.shape[0]):
+                p = self._sim.get_agent_position(i)
+                self.pos[i, 0], self.pos[i, 1] = p.x, p.y
+
+
+#: the motion model of each ``[ues] motion`` value
+UE_MOTION_MODELS = {"static": StaticUes, "goal_walk": GoalWalk}
+
+
+def make_ue_motion(scenario) -> UeMotion:
+    """The motion model the scenario's ``[ues] motion`` names."""
+    return UE_MOTION_MODELS[scenario.ues.motion](scenario)
