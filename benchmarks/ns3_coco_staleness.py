@@ -1,7 +1,7 @@
 """OLSR staleness in an actual CoCo run (the second table of docs/ns3.md).
 
 Runs one 8-UAV CoCo scenario on the NS-3 backend with fading off and, every stage, compares each
-UAV's OLSR hop matrix with BFS over the instantaneous link graph. Needs ``cocogames.simulate``
+UAV's OLSR hop matrix with BFS over the instantaneous link graph. Needs ``cocogames.sim.simulator``
 (the simulator). UE collision avoidance is off (straight-line UEs) so the run does not depend on
 ORCA.
 
@@ -20,9 +20,9 @@ import numpy as np
 
 def main() -> None:
     from cocogames import Scenario
-    from cocogames.channel import ChannelParams
-    from cocogames.network import hops_from_adjacency, make_backend
-    from cocogames.simulate import Simulator
+    from cocogames.models.channel import ChannelParams
+    from cocogames.network import hop_counts_from_links, make_backend
+    from cocogames.sim.simulator import Simulator
 
     preset, hello, tc = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
     sc = Scenario(preset=preset, backend="ns3", channel=ChannelParams(fading=False)).replace(
@@ -36,9 +36,9 @@ def main() -> None:
 
     def recording_step(pos, t):
         state = step(pos, t)
-        truth = hops_from_adjacency(state.links)
-        records.append((np.mean(state.hops[off] != truth[off]),
-                        np.mean((state.hops[off] <= sc.game.hops) != (truth[off] <= sc.game.hops)),
+        truth = hop_counts_from_links(state.links)
+        records.append((np.mean(state.hop_counts[off] != truth[off]),
+                        np.mean((state.hop_counts[off] <= sc.game.hop_limit) != (truth[off] <= sc.game.hop_limit)),
                         net.last_run_wall_s))
         return state
 

@@ -34,7 +34,7 @@ TIMERS = [  # (label, HELLO s, TC s)
 
 def time_stages(n_uavs: int, stages: int, speed: float, box: float, n_ues: int = 5) -> None:
     """Print the wall time per stage of the NS-3 backend with its default timers, fading on."""
-    from cocogames.channel import ChannelParams
+    from cocogames.models.channel import ChannelParams
     from cocogames.network.ns3 import Ns3Backend
 
     rng = np.random.default_rng(1)

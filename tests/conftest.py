@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cocogames.roi import Roi
+from cocogames.models.roi import Roi
 
 
 @pytest.fixture

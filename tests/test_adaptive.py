@@ -1,7 +1,7 @@
 """Closed-loop tests of the ``lloyd`` and ``adaptive`` baselines (issue 4).
 
 The loop here calls each controller's ``act`` with :class:`Observation` objects and integrates the
-positions with :func:`cocogames.dynamics.integrate_velocity` (the single integrator), so the
+positions with :func:`cocogames.models.dynamics.integrate_velocity` (the single integrator), so the
 tests do not depend on the simulator. Every test names its oracle.
 """
 
@@ -12,14 +12,13 @@ import pytest
 from scipy.stats import multivariate_normal
 
 from cocogames import Scenario
-from cocogames.config import ConfigError
+from cocogames.config import AdaptiveParams, ConfigError
 from cocogames.controllers import REGISTRY, make_controller
 from cocogames.controllers.adaptive import AdaptiveController, LloydController
 from cocogames.controllers.base import Observation
-from cocogames.coverage_control import GaussianBasis
-from cocogames.dynamics import integrate_velocity
-from cocogames.roi import Roi
-from cocogames.scenarios import AdaptiveParams
+from cocogames.models.coverage_control import GaussianBasis
+from cocogames.models.dynamics import integrate_velocity
+from cocogames.models.roi import Roi
 
 V_MAX = 5.0
 
@@ -35,7 +34,7 @@ def start_grid(n: int, spacing: float = 2.0, altitude: float = 20.0) -> np.ndarr
 def observe(t: float, pos: np.ndarray, roi: Roi) -> Observation:
     n = pos.shape[0]
     return Observation(t=t, uav_pos=pos, uav_vel=np.zeros_like(pos), roi=roi,
-                       hops=np.zeros((n, n)), tau=1.0, v_max=V_MAX)
+                       hop_counts=np.zeros((n, n)), tau=1.0, v_max=V_MAX)
 
 
 def ue_positions(seed: int = 0, m: int = 5) -> np.ndarray:
@@ -243,7 +242,7 @@ def test_scenario_builds_both_baselines_from_its_adaptive_section():
     assert c.params.gain == 0.5 and not c.params.consensus
     lc = make_controller(sc.replace(controller="lloyd"))
     assert isinstance(lc, LloydController) and lc.gain == 0.5
-    assert {"adaptive", "lloyd"} <= set(REGISTRY)
+    assert {"adaptive", "lloyd"} <= set(REGISTRY.names())
 
 
 def test_adaptive_section_round_trips_through_the_file_layout():
@@ -280,23 +279,23 @@ def example_module():
     from pathlib import Path
 
     import cocogames.controllers as controllers
-    saved = dict(controllers.REGISTRY), controllers.CONTROLLER_NAMES
+    saved = controllers.REGISTRY.registered()
     path = Path(__file__).resolve().parents[1] / "examples" / "custom_controller.py"
     spec = importlib.util.spec_from_file_location("custom_controller_example", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     yield module
-    controllers.REGISTRY.clear()
-    controllers.REGISTRY.update(saved[0])
-    controllers.CONTROLLER_NAMES = saved[1]
+    for name in controllers.REGISTRY.registered():
+        if name not in saved:
+            controllers.REGISTRY.unregister(name)
 
 
 def test_registered_controller_name_passes_scenario_validation(example_module):
-    """Oracle: the registry contract: a name is refused until register() adds it, then
-    Scenario accepts it and make_controller builds the user's class."""
+    """Oracle: the registry contract: a name is refused (when the controller is built) until
+    register() adds it, then make_controller builds the user's class."""
     from cocogames.controllers import register
     with pytest.raises(ConfigError, match="to_centre"):
-        Scenario(controller="to_centre")
+        make_controller(Scenario(controller="to_centre"))
     register("to_centre", lambda scenario: example_module.ToCentre())
     sc = Scenario(controller="to_centre", duration=5.0)
     assert isinstance(make_controller(sc), example_module.ToCentre)
@@ -316,7 +315,7 @@ def test_example_controller_flies_to_the_roi_mean(example_module):
 
 def test_example_run_simulates(example_module):
     """Oracle: the README promise: run() returns metrics with avg_ue_rss_dbm (needs the
-    simulator; skipped where cocogames.simulate is not there yet)."""
-    pytest.importorskip("cocogames.simulate")
+    simulator; skipped where cocogames.sim.simulator is not there yet)."""
+    pytest.importorskip("cocogames.sim.simulator")
     metrics = example_module.run(duration=2.0)
     assert "avg_ue_rss_dbm" in metrics.columns and len(metrics) >= 2

@@ -4,13 +4,13 @@ import json
 
 from click.testing import CliRunner
 
-from cocogames import bench
-from cocogames.cli import main
+from cocogames.apps import bench
+from cocogames.apps.cli import main
 
 
 def test_bench_quick_writes_json(tmp_path, monkeypatch):
     # a smaller quick subset keeps the test fast; the command path is the real one
-    monkeypatch.setitem(bench.QUICK, "neighbors", (1, 2))
+    monkeypatch.setitem(bench.QUICK, "neighbours", (1, 2))
     monkeypatch.setitem(bench.QUICK, "swarm", (4, 8))
     monkeypatch.setitem(bench.QUICK, "run", False)
     out = tmp_path / "bench.json"

@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from cocogames.channel import (DEFAULT_CHANNEL, ChannelParams, expected_rss_dbm,
-                               rss_between_dbm, sample_fading_db, sample_link_fading_db)
+from cocogames.models.channel import (
+    DEFAULT_CHANNEL,
+    ChannelParams,
+    expected_rss_dbm,
+    rss_between_dbm,
+    sample_fading_db,
+    sample_link_fading_db,
+)
 
 
 def test_expected_rss_at_60m_by_hand():

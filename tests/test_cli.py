@@ -6,9 +6,9 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from cocogames.cli import main
-from cocogames.metrics import METRIC_COLUMNS
-from cocogames.results import RUN_FILES
+from cocogames.apps.cli import main
+from cocogames.sim.metrics import METRIC_COLUMNS
+from cocogames.sim.result import RUN_FILES
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ def test_help_texts_describe_the_commands():
     top = runner.invoke(main, ["--help"]).output
     assert "coco run" in top
     run_help = runner.invoke(main, ["run", "--help"]).output
-    for opt in ["--preset", "--uavs", "--ues", "--duration", "--seed", "--hops", "--coverage",
+    for opt in ["--preset", "--uavs", "--ues", "--duration", "--seed", "--hop-limit", "--coverage",
                 "--solve", "--out", "--force", "--controller", "--backend"]:
         assert opt in run_help
 
@@ -111,4 +111,6 @@ def test_unknown_controller_is_refused_with_the_choices(tmp_path):
     result = CliRunner().invoke(main, ["run", "--controller", "lloid", "--out",
                                        str(tmp_path / "o")])
     assert result.exit_code == 1
-    assert "'lloid' is not one of" in result.output and "did you mean 'lloyd'" in result.output
+    assert "unknown controller 'lloid'" in result.output
+    assert "did you mean 'lloyd'" in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "o").exists()  # refused before anything was written

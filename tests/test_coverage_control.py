@@ -1,4 +1,4 @@
-"""Tests of the coverage-control numerics (``cocogames.coverage_control``).
+"""Tests of the coverage-control numerics (``cocogames.models.coverage_control``).
 
 Each test names its oracle: a closed form, a hand-computed layout, an independent library
 (``scipy.spatial.Voronoi``), or an identity of the paper's Lyapunov proof.
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial import Voronoi
 
-from cocogames import coverage_control as cc
+from cocogames.models import coverage_control as cc
 
 
 def square_grid(side: float, h: float, origin=(0.0, 0.0)) -> np.ndarray:
@@ -95,7 +95,7 @@ def test_basis_centres_span_the_box_with_width_times_spacing():
 def test_roi_basis_lies_on_the_principal_axes():
     """Oracle: the centre of the middle function is mu and the outer ones lie on the ellipse's
     principal axes at +- sqrt(chi2 lambda_k), so their Mahalanobis radius is chi2."""
-    from cocogames.roi import Roi
+    from cocogames.models.roi import Roi
     rng = np.random.default_rng(1)
     roi = Roi.from_ue_positions(rng.normal(size=(6, 2)) * [50.0, 20.0] + [10.0, -5.0])
     b = cc.GaussianBasis.for_roi(roi, 5, 0.75)

@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from cocogames.dynamics import (acceleration_grid, braking_point, feasible_actions,
-                                integrate_acceleration, integrate_velocity, predict)
+from cocogames.models.dynamics import (
+    acceleration_grid,
+    braking_point,
+    feasible_actions,
+    integrate_acceleration,
+    integrate_velocity,
+    predict,
+)
 
 
 def test_grid_has_49_actions_including_zero():

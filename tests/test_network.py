@@ -4,8 +4,8 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from cocogames.channel import ChannelParams, rss_between_dbm
-from cocogames.network import AnalyticBackend, hop_matrix, hops_from_adjacency, link_graph
+from cocogames.models.channel import ChannelParams, rss_between_dbm
+from cocogames.network import AnalyticBackend, faded_hop_counts, hop_counts_from_links, link_graph
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -15,7 +15,7 @@ def test_hops_equal_networkx_bfs(seed):
     n = 12
     upper = np.triu(rng.random((n, n)) < 0.2, 1)
     links = upper | upper.T
-    hops = hops_from_adjacency(links)
+    hops = hop_counts_from_links(links)
     g = nx.from_numpy_array(links.astype(int))
     for i in range(n):
         lengths = nx.single_source_shortest_path_length(g, i)
@@ -23,11 +23,11 @@ def test_hops_equal_networkx_bfs(seed):
             assert hops[i, j] == lengths.get(j, np.inf)
 
 
-def test_hop_matrix_over_a_faded_realisation_equals_bfs():
+def test_faded_hop_counts_over_a_faded_realisation_equals_bfs():
     """Oracle: networkx BFS over the links whose sampled RSS >= S, with the same draw."""
     pos = np.column_stack([np.random.default_rng(4).uniform(0, 150, (10, 2)), np.full(10, 20.0)])
-    hops = hop_matrix(pos, np.random.default_rng(9))
-    from cocogames.channel import sample_link_fading_db
+    hops = faded_hop_counts(pos, np.random.default_rng(9))
+    from cocogames.models.channel import sample_link_fading_db
     fading = sample_link_fading_db(np.random.default_rng(9), 10)
     rss = rss_between_dbm(pos[:, None], pos[None, :]) + fading
     g = nx.Graph()
@@ -42,7 +42,7 @@ def test_hop_matrix_over_a_faded_realisation_equals_bfs():
 def test_line_without_fading_by_hand():
     """Oracle: UAVs 40 m apart on a line (range 51.5 m): hops 1, 2, 3, 4 from the first."""
     pos = np.column_stack([np.arange(5) * 40.0, np.zeros(5), np.full(5, 20.0)])
-    hops = hop_matrix(pos, None, ChannelParams(fading=False))
+    hops = faded_hop_counts(pos, None, ChannelParams(fading=False))
     np.testing.assert_array_equal(hops[0], [0, 1, 2, 3, 4])
 
 
@@ -55,7 +55,7 @@ def test_link_hold_keeps_a_faded_out_link():
         b = AnalyticBackend(2, ChannelParams(fading=False), seed=0, link_hold=hold)
         b.step(near, 0.0)
         state = b.step(far, 1.0)
-        assert state.hops[0, 1] == expect
+        assert state.hop_counts[0, 1] == expect
         assert not state.links[0, 1]  # the instantaneous graph has no such link
 
 

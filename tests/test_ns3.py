@@ -13,11 +13,10 @@ import warnings
 import numpy as np
 import pytest
 
-from cocogames.channel import ChannelParams, rss_between_dbm
-from cocogames.config import ConfigError
-from cocogames.network import BackendUnavailable, backend_options, make_backend
-from cocogames.network.analytic import hops_from_adjacency, link_graph
-from cocogames.scenarios import Ns3Params, Scenario
+from cocogames.config import ConfigError, Ns3Params, Scenario
+from cocogames.models.channel import ChannelParams, rss_between_dbm
+from cocogames.network import BackendUnavailable, make_backend
+from cocogames.network.analytic import hop_counts_from_links, link_graph
 
 NO_FADING = ChannelParams(fading=False)
 
@@ -38,12 +37,12 @@ def line(n: int, spacing: float, altitude: float = 20.0) -> np.ndarray:
 # --- without NS-3 ----------------------------------------------------------------------------
 
 def test_missing_extra_gives_install_hint(monkeypatch):
-    """Oracle: the issue's requirement - without the bindings, make_backend("ns3") raises
-    BackendUnavailable whose single-line message carries the pip command."""
+    """Oracle: the issue's requirement - without the bindings, building the ns3 backend raises
+    BackendUnavailable (a ConfigError) whose single-line message carries the pip command."""
     monkeypatch.setitem(sys.modules, "ns", None)  # `from ns import ns` now raises ImportError
     monkeypatch.delitem(sys.modules, "cocogames.network.ns3", raising=False)
     with pytest.raises(BackendUnavailable) as info:
-        make_backend("ns3", 3, NO_FADING, 0)
+        make_backend(Scenario(backend="ns3"))
     message = str(info.value)
     assert "pip install 'cocogames[ns3]'" in message
     assert "\n" not in message
@@ -51,15 +50,18 @@ def test_missing_extra_gives_install_hint(monkeypatch):
 
 def test_ns3_section_round_trips_and_is_validated():
     """Oracles: from_dict/to_dict are inverses for the [ns3] section; out-of-range timers are
-    refused with a message naming the key; backend_options hands the section to make_backend
-    for the ns3 backend and not for the analytic one."""
+    refused with a message naming the key; each backend reads its own section
+    (options_section: ns3 -> [ns3], analytic -> [network])."""
     sc = Scenario.from_dict({"scenario": {"backend": "ns3"},
                              "ns3": {"hello_interval": 0.5, "tc_interval": 1.0}})
     assert sc.ns3 == Ns3Params(hello_interval=0.5, tc_interval=1.0)
     assert Scenario.from_dict(sc.to_dict()) == sc
-    assert backend_options(sc) == {"hello_interval": 0.5, "tc_interval": 1.0,
-                                   "warmup": Ns3Params().warmup, "motion": "glide"}
-    assert not set(backend_options(Scenario())) & set(backend_options(sc))  # analytic: no ns3
+    from cocogames.network import REGISTRY, AnalyticBackend
+    assert REGISTRY.builtins["ns3"].endswith(":Ns3Backend")
+    assert AnalyticBackend.options_section == "network"
+    with make_backend(sc) as net:
+        assert (net.hello_interval, net.tc_interval, net.warmup, net.motion) == \
+            (0.5, 1.0, Ns3Params().warmup, "glide")
     with pytest.raises(ConfigError, match="ns3.hello_interval"):
         Scenario.from_dict({"ns3": {"hello_interval": 0.0}})
     with pytest.raises(ConfigError, match="ns3.motion"):
@@ -79,14 +81,14 @@ def test_line_of_five_hop_counts(ns3mod):
         state = net.step(line(5, 40.0), 0.0)
     idx = np.arange(5)
     expected = np.abs(idx[:, None] - idx[None, :]).astype(float)
-    np.testing.assert_array_equal(state.hops, expected)
+    np.testing.assert_array_equal(state.hop_counts, expected)
     np.testing.assert_array_equal(state.links, expected == 1)
 
 
 @pytest.mark.ns3
 def test_parity_with_analytic_backend_on_static_layouts(ns3mod):
     """Oracle: the analytic backend (cocogames.network.analytic.link_graph +
-    hops_from_adjacency, i.e. BFS over the expected-channel link graph). On random static
+    hop_counts_from_links, i.e. BFS over the expected-channel link graph). On random static
     8-UAV layouts with fading off, once OLSR has converged, at least 95% of ordered UAV pairs
     have the same hop count (inf included)."""
     n, agree, total, multi_hop, unreachable = 8, 0, 0, 0, 0
@@ -94,11 +96,11 @@ def test_parity_with_analytic_backend_on_static_layouts(ns3mod):
     for seed in range(6):
         rng = np.random.default_rng([seed, 99])
         pos = np.column_stack([rng.uniform(0.0, 120.0, (n, 2)), np.full(n, 20.0)])
-        analytic = hops_from_adjacency(link_graph(pos, None, NO_FADING))
+        analytic = hop_counts_from_links(link_graph(pos, None, NO_FADING))
         with ns3mod.Ns3Backend(n, NO_FADING, seed=seed, warmup=5.0) as net:
             net.step(pos, 0.0)
             state = net.step(pos, 1.0)
-        agree += int(np.sum(state.hops[off] == analytic[off]))
+        agree += int(np.sum(state.hop_counts[off] == analytic[off]))
         total += int(off.sum())
         multi_hop += int(np.sum(np.isfinite(analytic) & (analytic >= 2)))
         unreachable += int(np.sum(np.isinf(analytic)))
@@ -122,13 +124,13 @@ def test_link_exists_iff_rss_reaches_sensitivity(ns3mod, channel, distance, link
     with ns3mod.Ns3Backend(2, channel, seed=1) as net:
         state = net.step(line(2, distance), 0.0)
         neighbours = net.olsr_neighbours()
-    assert state.hops[0, 1] == (1.0 if linked else np.inf)
+    assert state.hop_counts[0, 1] == (1.0 if linked else np.inf)
     assert neighbours[0, 1] == linked and neighbours[1, 0] == linked
 
 
 @pytest.mark.ns3
 def test_ue_rss_without_fading_is_the_log_distance_channel(ns3mod):
-    """Oracle: cocogames.channel.rss_between_dbm (SPEC §2 formula). With fading off NS-3's
+    """Oracle: cocogames.models.channel.rss_between_dbm (SPEC §2 formula). With fading off NS-3's
     CalcRxPower through LogDistance equals it to rounding, including inside d0."""
     rng = np.random.default_rng(3)
     uav = np.column_stack([rng.uniform(-50, 50, (4, 2)), np.full(4, 20.0)])
@@ -173,7 +175,7 @@ def test_same_seed_same_run_and_simulator_recreated(ns3mod):
             for k in range(4):
                 pos = start + k * drift
                 state = net.step(pos, float(k))
-                out.append((state.hops, state.links, net.ue_rss_faded_dbm(pos, ue)))
+                out.append((state.hop_counts, state.links, net.ue_rss_faded_dbm(pos, ue)))
         return out
 
     first, again, other = run(7), run(7), run(8)
@@ -194,7 +196,7 @@ def test_open_backend_is_replaced_and_closed_one_refuses(ns3mod):
         old.step(line(2, 10.0), 0.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert np.isfinite(new.step(line(2, 10.0), 0.0).hops[0, 1])
+        assert np.isfinite(new.step(line(2, 10.0), 0.0).hop_counts[0, 1])
     new.close()
     new.close()
 
@@ -222,17 +224,17 @@ def test_broken_link_expires_with_the_neighbour_hold_time(ns3mod):
     HELLO 2 s (hold 6 s) the dead route is still in the table one stage later."""
     near, far = line(2, 20.0), line(2, 100.0)
     with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="hold") as net:
-        assert net.step(near, 0.0).hops[0, 1] == 1
-        assert np.isinf(net.step(far, 1.0).hops[0, 1])
+        assert net.step(near, 0.0).hop_counts[0, 1] == 1
+        assert np.isinf(net.step(far, 1.0).hop_counts[0, 1])
     with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="glide") as net:
-        assert net.step(near, 0.0).hops[0, 1] == 1
+        assert net.step(near, 0.0).hop_counts[0, 1] == 1
         net.step(far, 1.0)
-        assert np.isinf(net.step(far, 2.0).hops[0, 1])
+        assert np.isinf(net.step(far, 2.0).hop_counts[0, 1])
     with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="hold", warmup=20.0,
                            **ns3mod.OLSR_DEFAULT_TIMERS) as net:
-        assert net.step(near, 0.0).hops[0, 1] == 1
+        assert net.step(near, 0.0).hop_counts[0, 1] == 1
         state = net.step(far, 1.0)
-        assert state.hops[0, 1] == 1 and not state.links[0, 1]  # stale: no link, still a route
+        assert state.hop_counts[0, 1] == 1 and not state.links[0, 1]  # stale: no link, still a route
 
 
 @pytest.mark.ns3
@@ -254,9 +256,9 @@ def test_full_default_run_with_ns3_backend(ns3mod, tmp_path):
     """Oracle: the analytic backend's run. A full default CoCo run with backend = "ns3"
     completes; its metrics have the analytic run's columns and stage count, and the CLI writes
     the same output files for both backends."""
-    simulate_mod = pytest.importorskip("cocogames.simulate",
-                                       reason="needs cocogames.simulate (in main)")
-    cli = pytest.importorskip("cocogames.cli", reason="needs the coco CLI (in main)")
+    simulate_mod = pytest.importorskip("cocogames.sim.simulator",
+                                       reason="needs cocogames.sim.simulator (in main)")
+    cli = pytest.importorskip("cocogames.apps.cli", reason="needs the coco CLI (in main)")
     from click.testing import CliRunner
 
     from cocogames import simulate

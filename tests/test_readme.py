@@ -30,6 +30,8 @@ def test_quick_start_has_exactly_two_bash_commands():
 def test_toml_examples_load(tmp_path, doc):
     """Oracle: every TOML example in the docs passes the scenario validation."""
     for i, block in enumerate(_blocks((ROOT / doc).read_text(), "toml")):
+        if block.lstrip().startswith("[project"):  # a package's pyproject.toml, not a scenario
+            continue
         path = tmp_path / f"example{i}.toml"
         path.write_text(block)
         load_scenario(path)
@@ -39,7 +41,7 @@ def test_python_examples_run(tmp_path, monkeypatch):
     """Oracle: each README Python block executes, and the API block's RSS values are the
     hand-computed -84.00 and -90.66 dBm."""
     monkeypatch.chdir(tmp_path)
-    saved = dict(REGISTRY)
+    saved = REGISTRY.registered()
     try:
         for block in _blocks(README, "python"):
             namespace = {}
@@ -50,5 +52,6 @@ def test_python_examples_run(tmp_path, monkeypatch):
                     atol=0.005)
         assert (tmp_path / "runs" / "my-run" / "summary.json").is_file()
     finally:
-        REGISTRY.clear()
-        REGISTRY.update(saved)
+        for name in REGISTRY.registered():
+            if name not in saved:
+                REGISTRY.unregister(name)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from cocogames.roi import Roi
+from cocogames.models.roi import Roi
 
 
 def test_weights_sum_to_one_and_cells_inside(small_roi):

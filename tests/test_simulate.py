@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from cocogames import Scenario, simulate
-from cocogames.metrics import METRIC_COLUMNS
+from cocogames.sim.metrics import METRIC_COLUMNS
 
 SHORT = Scenario(duration=8.0)
 

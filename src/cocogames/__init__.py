@@ -15,6 +15,7 @@ __version__ = "0.1.0"
 
 from .config import Scenario, load_scenario  # noqa: E402
 from .sim import SimulationResult, Simulator  # noqa: E402
+
 # The function deliberately shadows its module's name on the package: cocogames.simulate(...)
 from .sim.simulator import simulate  # noqa: E402
 

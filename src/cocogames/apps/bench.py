@@ -15,9 +15,10 @@ caches excluded), reported as median, min and max wall time in seconds:
     "braking" (the default). The reference path is timed too where it is affordable.
 ``swarm``
     One whole-swarm stage of the ``scale`` preset (:func:`cocogames.config.scale_scenario`)
-    for n in {8, 64, 256, 1000}: ROI from the UEs, network step (fading draw, links, hop
-    counts) and the controller (every UAV's local game and action) at t = 0, each repeat on a
-    fresh simulator (the per-stage metrics are not part of it).
+    for n in {8, 64, 256, 1000}: the whole ``Simulator.step`` at t = 0 (ROI from the UEs,
+    network step, the controller's every local game and action, the stage's metrics and
+    trajectory rows), each repeat on a fresh simulator; the network, controller and metrics
+    parts are recorded too (:func:`swarm_stage`).
 ``run``
     The wall time of the default ``coco run`` (``simulate(Scenario())``, 41 stages), with the
     fast and (full suite) the reference solver.
@@ -31,13 +32,14 @@ import json
 import os
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
-__all__ = ["Case", "local_instance", "roi_with_cells", "run_bench", "plot_scaling",
+__all__ = ["Case", "local_instance", "local_stage_times", "roi_with_cells", "run_bench",
+           "swarm_stage", "plot_scaling",
            "format_table", "PAPER_STAGE_S", "FULL", "QUICK"]
 
 #: the paper's "under 50 ms for most cases" per stage (C++, 3-8 UAVs)
@@ -83,7 +85,7 @@ def roi_with_cells(n_cells: int, cell_size: float = 10.0):
 
 
 def local_instance(n_neighbours: int, n_cells: int, seed: int = 0):
-    """``(pos, vel, roi, hops)`` of one local game with ``n_neighbours`` neighbours (see the
+    """``(pos, vel, roi, hop_counts)`` of one local game with ``n_neighbours`` neighbours (see the
     module docstring); player 0 is the UAV whose game it is."""
     rng = np.random.default_rng([seed, n_neighbours, n_cells])
     m = int(n_neighbours)
@@ -97,49 +99,39 @@ def local_instance(n_neighbours: int, n_cells: int, seed: int = 0):
     return pos, vel, roi_with_cells(n_cells), hops
 
 
-def local_stage_times(pos, vel, roi, hops, coverage: str, solver: str
+def local_stage_times(pos, vel, roi, hop_counts, coverage: str, solver: str
                       ) -> tuple[float, float]:
-    """(coverage time, mean-field time) of one local stage, seconds."""
-    if solver == "fast":
-        from cocogames.game.fast import SwarmTables, solve_local
-        t0 = time.perf_counter()
-        tables = SwarmTables.build(pos, vel, roi, settle="braking")
-        t1 = time.perf_counter()
-        res = solve_local(tables, np.arange(len(pos)), hops, coverage=coverage)
-        return (t1 - t0) + res.build_time_s, res.solve_time_s
-    from cocogames.game.stage import StageGame
-    from cocogames.game.reference import mean_field
+    """(coverage time, mean-field time) of one local stage, seconds: the stage tables and the
+    solver's preparation and game build, then the sweeps, for ``solver`` (a registry name)."""
+    from cocogames.config import GameParams
+    from cocogames.game import StageTables, make_solver
+    s = make_solver(solver)
     t0 = time.perf_counter()
-    game = StageGame.build(pos, vel, roi, hops, coverage, settle="braking")
+    tables = StageTables.build(pos, vel, roi, hop_counts, GameParams(coverage=coverage))
+    prepared = s.prepare(tables)
     t1 = time.perf_counter()
-    mean_field(game)
-    return t1 - t0, time.perf_counter() - t1
+    res = s.solve(tables.local_game(np.arange(len(pos))), prepared)
+    return (t1 - t0) + res.build_time_s, res.solve_time_s
 
 
-def _swarm_once(n: int, coverage: str = "default") -> dict:
-    from cocogames.controllers import Observation
-    from cocogames.models.roi import Roi
+def swarm_stage(n: int, coverage: str = "default") -> dict:
+    """One whole :meth:`Simulator.step` at t = 0 of the ``scale`` preset with ``n`` UAVs, on a
+    fresh simulator: what a user waits for per stage (ROI, network, controller, metrics,
+    recording), with the simulator's own split of it."""
     from cocogames.config import scale_scenario
-    from cocogames.sim.simulator import Simulator
+    from cocogames.sim import Simulator
     sc = scale_scenario(n)
     if coverage != "default":
         sc = sc.replace(game__coverage=coverage)
     sim = Simulator(sc)
-    r = sc.roi
     t0 = time.perf_counter()
-    roi = Roi.from_ue_positions(sim.ues.pos[:, :2], r.cell_size, r.level, r.sigma_min)
-    t1 = time.perf_counter()
-    net = sim.backend.step(sim.uav_pos, 0.0)
-    t2 = time.perf_counter()
-    obs = Observation(t=0.0, uav_pos=sim.uav_pos.copy(), uav_vel=sim.uav_vel.copy(), roi=roi,
-                      hops=net.hops, tau=sc.stage_period, v_max=sc.swarm.v_max)
-    d = sim.controller.act(obs)
-    t3 = time.perf_counter()
-    off = ~np.eye(n, dtype=bool)
-    return {"total": t3 - t0, "roi": t1 - t0, "network": t2 - t1, "games": t3 - t2,
-            "n_cells": roi.n_cells, "coverage": sc.game.coverage, "k": sc.game.hops,
-            "settle": sc.game.settle, "threads": sim.controller.threads,
-            "mean_neighbourhood": float(((net.hops <= sc.game.hops) & off).sum(1).mean())}
+    row = sim.step()
+    total = time.perf_counter() - t0
+    return {"total": total, **{k: v for k, v in sim.timings.items()},
+            "n_cells": sim.rois[-1].n_cells, "coverage": sc.game.coverage,
+            "k": sc.game.hop_limit, "settle": sc.game.settle,
+            "threads": getattr(sim.controller, "threads", 1),
+            "mean_neighbourhood": row["mean_neighbourhood_size"]}
 
 
 def _default_run(solver: str) -> float:
@@ -200,18 +192,19 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
     for coverage in cfg["swarm_coverage"]:
         if not cfg["swarm"]:
             break
-        _swarm_once(min(cfg["swarm"]), coverage)  # warm-up (compilation)
+        swarm_stage(min(cfg["swarm"]), coverage)  # warm-up (compilation)
         series = []
         for n in cfg["swarm"]:
             n_rep = reps if n < 1000 else min(reps, 3)
-            runs = [_swarm_once(n, coverage) for _ in range(n_rep)]
+            runs = [swarm_stage(n, coverage) for _ in range(n_rep)]
             params = dict(n_uavs=n, n_cells=runs[0]["n_cells"], coverage=runs[0]["coverage"],
                           threads=runs[0]["threads"],
                           k=runs[0]["k"], settle=runs[0]["settle"],
                           mean_neighbourhood=float(np.mean([x["mean_neighbourhood"]
                                                            for x in runs])),
                           network_median_s=float(np.median([x["network"] for x in runs])),
-                          games_median_s=float(np.median([x["games"] for x in runs])))
+                          controller_median_s=float(np.median([x["controller"] for x in runs])),
+                          metrics_median_s=float(np.median([x["metrics"] for x in runs])))
             case = Case("swarm", f"swarm/{runs[0]['coverage']}/n{n}", params,
                         [x["total"] for x in runs])
             series.append(case)

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from cocogames.config import ConfigError
+from cocogames.config import PRESETS, ConfigError
+from cocogames.config.sections import COVERAGE_MODES, SOLVE_MODES
 
 CONTEXT = dict(help_option_names=["-h", "--help"], max_content_width=100)
 
@@ -16,12 +17,39 @@ class CocoGroup(click.Group):
     """Turns the library's user errors into one-line messages instead of tracebacks."""
 
     def invoke(self, ctx):
-        from cocogames.network import BackendUnavailable
         from cocogames.io.files import OutputExists
         try:
             return super().invoke(ctx)
-        except (ConfigError, OutputExists, BackendUnavailable) as exc:
+        except (ConfigError, OutputExists) as exc:
             raise click.ClickException(str(exc)) from None
+
+
+def _plugin_help(registry, default: str) -> str:
+    """``a, b, c or package.module:Class  [default: a]`` from a registry's names."""
+    return (f"{', '.join(registry.names())} or package.module:Class.  [default: {default}]")
+
+
+def _controller_help() -> str:
+    from cocogames.controllers import REGISTRY
+    return "Controller: " + _plugin_help(REGISTRY, "coco")
+
+
+def _backend_help() -> str:
+    from cocogames.network import REGISTRY
+    return "Network model: " + _plugin_help(REGISTRY, "analytic")
+
+
+class _LazyHelpOption(click.Option):
+    """An option whose help text is computed when help is shown (from a plug-in registry)."""
+
+    def __init__(self, *args, help_factory=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._help_factory = help_factory
+
+    def get_help_record(self, ctx):
+        if self._help_factory is not None:
+            self.help = self._help_factory()
+        return super().get_help_record(ctx)
 
 
 @click.group(cls=CocoGroup, context_settings=CONTEXT)
@@ -37,24 +65,18 @@ def main():
     """
 
 
-def _scenario_from_options(config, preset, uavs, ues, duration, seed, hops, coverage, solve,
-                           controller, backend):
-    from cocogames.config import Scenario, load_scenario, scale_scenario
+def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit, coverage,
+                           solve, controller, backend):
+    from cocogames.config import Scenario, load_scenario
     scenario = load_scenario(config) if config else Scenario()
+    if preset is not None:  # the new preset's own duration, UEs and start grid, unless given
+        scenario = scenario.with_preset(preset)
+        if uavs is not None and scenario.preset == "scale":
+            scenario = scenario.replace(swarm__n_uavs=uavs).with_preset("scale")
     changes = {}
-    if preset == "scale":  # the preset's UEs, ROI and start grid follow the swarm size
-        sc = scale_scenario(uavs if uavs is not None else scenario.swarm.n_uavs)
-        scenario = scenario.replace(preset="scale", duration=None,
-                                    swarm__n_uavs=sc.swarm.n_uavs,
-                                    swarm__spacing=sc.swarm.spacing, ues__n_ues=sc.ues.n_ues,
-                                    ues__spread=sc.ues.spread)
-        uavs = None
-    elif preset is not None:
-        changes["preset"] = preset
-        changes["duration"] = None  # the new preset's own duration, unless --duration
     for key, value in (("duration", duration), ("seed", seed), ("controller", controller),
                        ("backend", backend), ("swarm__n_uavs", uavs), ("ues__n_ues", ues),
-                       ("game__hops", hops), ("game__coverage", coverage),
+                       ("game__hop_limit", hop_limit), ("game__coverage", coverage),
                        ("game__solve", solve)):
         if value is not None:
             changes[key] = value
@@ -63,34 +85,38 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hops, cove
 
 @main.command(context_settings=CONTEXT)
 @click.argument("config", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--preset", type=click.Choice(["stationary", "moving", "scale"]),
+@click.option("--preset", type=click.Choice(list(PRESETS)),
               help="Scenario preset: UEs standing still (40 s) or walking to goals (80 s); "
-                   "scale: UEs, ROI and start grid grow with --uavs (20 s).")
+                   "scale: UEs, ROI and start grid grow with --uavs (20 s). Sets the "
+                   "preset's duration, UEs and start grid unless given.")
 @click.option("--uavs", type=click.IntRange(min=1), help="Number of UAVs.  [default: 5]")
 @click.option("--ues", type=click.IntRange(min=1), help="Number of UEs.  [default: 5]")
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True),
               help="Simulated time in seconds.  [default: 40 stationary, 80 moving]")
 @click.option("--seed", type=click.IntRange(min=0), help="Seed of every random stream.  [default: 0]")
-@click.option("--hops", "-k", type=click.IntRange(min=1),
-              help="Neighbourhood hop limit k.  [default: 3]")
-@click.option("--coverage", type=click.Choice(["expected", "fixed"]),
+@click.option("--hop-limit", "-k", "hop_limit", type=click.IntRange(min=1),
+              help="k, the neighbourhood hop limit: N_i = the UAVs within k hops.  [default: 3]")
+@click.option("--coverage", type=click.Choice(list(COVERAGE_MODES)),
               help="How neighbours enter the coverage term.  [default: fixed]")
-@click.option("--solve", type=click.Choice(["distributed", "centralized"]),
+@click.option("--solve", type=click.Choice(list(SOLVE_MODES)),
               help="One local game per UAV, or one game over the swarm.  [default: distributed]")
-@click.option("--controller", type=str, help="Controller: coco, disk, ...  [default: coco]")
-@click.option("--backend", type=click.Choice(["analytic", "ns3"]),
-              help="Network model: embedded analytic, or packet-level NS-3.  [default: analytic]")
+@click.option("--controller", type=str, cls=_LazyHelpOption, help_factory=_controller_help,
+              help="Controller.")
+@click.option("--backend", type=str, cls=_LazyHelpOption, help_factory=_backend_help,
+              help="Network model.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               help="Output folder.  [default: runs/<timestamp>]")
 @click.option("--force", is_flag=True, help="Overwrite the output folder if it exists.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar or table.")
-def run(config, preset, uavs, ues, duration, seed, hops, coverage, solve, controller, backend,
-        out, force, quiet):
+def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
+        backend, out, force, quiet):
     """Fly one scenario and write its results.
 
     With no arguments: the stationary scenario, 5 UAVs, 5 UEs, analytic network, distributed
     CoCo, 40 s, seed 0. CONFIG is a scenario TOML file (a run's config.toml repeats that run);
-    options override it.
+    options override it. --controller and --backend take a built-in name or a class of your own
+    as package.module:Class (a module in the current folder works too); config.toml records it
+    that way, so the file replays.
 
     Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png and
     rss.png into the output folder.
@@ -100,12 +126,12 @@ def run(config, preset, uavs, ues, duration, seed, hops, coverage, solve, contro
     from cocogames.io.files import default_output_dir, prepare_output_dir
     from cocogames.sim.simulator import Simulator
 
-    scenario = _scenario_from_options(config, preset, uavs, ues, duration, seed, hops, coverage,
-                                      solve, controller, backend)
+    scenario = _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
+                                      coverage, solve, controller, backend)
+    sim = Simulator(scenario)  # plug-in names are checked here, before anything is written
     out = Path(out) if out is not None else default_output_dir()
     prepare_output_dir(out, force=force)  # refuse before spending any time
     console = Console(stderr=True, quiet=quiet)
-    sim = Simulator(scenario)
     result = _run_with_progress(sim, console, quiet)
     result.write(out, force=True)
     if not quiet:
@@ -115,8 +141,14 @@ def run(config, preset, uavs, ues, duration, seed, hops, coverage, solve, contro
 
 
 def _run_with_progress(sim, console, quiet):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
-        TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
     sc = sim.scenario
     label = (f"{sc.controller} · {sc.preset} · {sc.swarm.n_uavs} UAVs · {sc.backend}")
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -200,8 +232,9 @@ def bench(quick, json_path, plot_path, repeats):
               help="Comma-separated figures to make (2a,2b,3a,3b,4,5,6) or 'all'.")
 @click.option("--trials", type=click.IntRange(min=1), default=20, show_default=True,
               help="Trials (seeds 0..N-1) per configuration.")
-@click.option("--backend", type=click.Choice(["analytic", "ns3"]), default="analytic",
-              show_default=True, help="Network model of every run.")
+@click.option("--backend", type=str, default="analytic", show_default=True,
+              cls=_LazyHelpOption, help_factory=lambda: "Network model of every run: "
+              + _backend_help().split(": ", 1)[1], help="Network model of every run.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes.  [default: all cores]")
 @click.option("--ray", "ray_address", is_flag=False, flag_value="", default=None,
@@ -223,8 +256,14 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
     shows them all with the paper's claims and their verdicts.
     """
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, \
-        TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     from cocogames.apps import reproduce as R
     from cocogames.io.files import default_output_dir

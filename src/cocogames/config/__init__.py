@@ -4,8 +4,17 @@ It imports nothing else of the package."""
 
 from .scenario import PRESETS, Preset, Scenario, load_scenario, scale_scenario, scenario_to_toml
 from .schema import ConfigError, check, from_dict, suggest, to_dict
-from .sections import (AdaptiveParams, ChannelParams, DiskParams, GameParams, NetworkParams,
-                       Ns3Params, RoiParams, SwarmParams, UeParams)
+from .sections import (
+                       AdaptiveParams,
+                       ChannelParams,
+                       DiskParams,
+                       GameParams,
+                       NetworkParams,
+                       Ns3Params,
+                       RoiParams,
+                       SwarmParams,
+                       UeParams,
+)
 
 __all__ = ["PRESETS", "Preset", "Scenario", "load_scenario", "scale_scenario", "scenario_to_toml",
            "ConfigError", "check", "from_dict", "suggest", "to_dict", "AdaptiveParams",

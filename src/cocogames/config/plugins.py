@@ -23,8 +23,9 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+from collections.abc import Callable
 from importlib.metadata import entry_points
-from typing import Any, Callable
+from typing import Any
 
 from .schema import ConfigError, suggest
 
@@ -113,13 +114,15 @@ class Registry:
         if name in self._registered:
             return self._registered[name]
         if name in self.builtins:
+            module_name, _, attr = self.builtins[name].partition(":")
             try:
-                return import_object(self.builtins[name], self.kind)
+                module = importlib.import_module(module_name)
             except ImportError as exc:  # an optional dependency of a built-in
                 extra = self.extras.get(name)
                 hint = f"; install it with: pip install 'cocogames[{extra}]'" if extra else ""
                 raise PluginUnavailable(f"the {name} {self.kind} needs a package that is not "
                                         f"installed ({exc}){hint}") from None
+            return getattr(module, attr)
         eps = self._entry_points()
         if name in eps:
             try:

@@ -20,8 +20,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .schema import ConfigError, check, from_dict, suggest, to_dict
-from .sections import (AdaptiveParams, ChannelParams, DiskParams, GameParams, NetworkParams,
-                       Ns3Params, RoiParams, SwarmParams, UeParams, choice)
+from .sections import (
+    AdaptiveParams,
+    ChannelParams,
+    DiskParams,
+    GameParams,
+    NetworkParams,
+    Ns3Params,
+    RoiParams,
+    SwarmParams,
+    UeParams,
+    choice,
+)
 
 __all__ = ["Preset", "PRESETS", "PRESET_FIELDS", "SCALE_SPACING", "Scenario", "load_scenario",
            "scale_scenario", "scenario_to_toml"]
@@ -137,7 +147,7 @@ class Scenario:
         """Number of decisions: one at t = 0, tau, ..., duration (the last is not executed)."""
         return int(math.floor(self.duration / self.stage_period + 1e-9)) + 1
 
-    def replace(self, **changes) -> "Scenario":
+    def replace(self, **changes) -> Scenario:
         """A copy with top-level fields or ``section__field`` entries changed."""
         top, nested = {}, {}
         for key, value in changes.items():
@@ -150,14 +160,14 @@ class Scenario:
             top[sec] = dataclasses.replace(getattr(self, sec), **values)
         return dataclasses.replace(self, **top)
 
-    def with_preset(self, preset: str) -> "Scenario":
+    def with_preset(self, preset: str) -> Scenario:
         """The same scenario under another preset: the fields the preset decides
         (:data:`PRESET_FIELDS`) take the new preset's values, everything else is kept."""
         cleared = {key.replace(".", "__"): None for key in PRESET_FIELDS}
         return self.replace(preset=preset, **cleared)
 
     @classmethod
-    def from_dict(cls, data: dict, source: str | None = None) -> "Scenario":
+    def from_dict(cls, data: dict, source: str | None = None) -> Scenario:
         """Build from the file layout: a ``[scenario]`` table plus one table per section."""
         where = f" in {source}" if source else ""
         sections = {f.name for f in dataclasses.fields(cls)

@@ -126,7 +126,8 @@ class SwarmParams:
     """The UAVs.
 
     n_uavs: count; altitude: flight height (m); spacing: start-grid pitch (m; omitted = the
-    preset's: 2 m, or 50 m for ``scale``); v_max: per-axis speed limit (m/s); accel_max: largest acceleration per axis (m/s²);
+    preset's: 2 m, or 50 m for ``scale``); v_max: per-axis speed limit (m/s); accel_max:
+    largest acceleration per axis (m/s²);
     accel_step: action-grid step (m/s²).
     """
 
@@ -193,7 +194,8 @@ class UeParams:
 class GameParams:
     """The CoCo stage game and its solver.
 
-    hop_limit: k, the neighbourhood hop limit (N_i = the UAVs within k hops of i); alpha_a, alpha_b: weights of coverage and pairwise RSS;
+    hop_limit: k, the neighbourhood hop limit (N_i = the UAVs within k hops of i);
+    alpha_a, alpha_b: weights of coverage and pairwise RSS;
     coverage: "fixed" (neighbours held at their coasting predictions inside the coverage max;
     the default, chosen by measurement: same final RSS as "expected", ~40x cheaper) or
     "expected" (exact expectation of the max under the neighbours' marginals), SPEC §6;

@@ -43,8 +43,9 @@ import time
 
 import numpy as np
 
-from cocogames.models import coverage_control as cc
 from cocogames.config import AdaptiveParams, Scenario
+from cocogames.models import coverage_control as cc
+
 from .base import Controller, Decision, Observation
 
 __all__ = ["AdaptiveController", "LloydController"]
@@ -88,7 +89,7 @@ class LloydController(Controller):
         self.masses: np.ndarray | None = None
 
     @classmethod
-    def from_scenario(cls, scenario) -> "LloydController":
+    def from_scenario(cls, scenario) -> LloydController:
         return cls(gain=scenario.adaptive.gain)
 
     def act(self, obs: Observation) -> Decision:
@@ -147,7 +148,7 @@ class AdaptiveController(Controller):
         self.substeps = 0
 
     @classmethod
-    def from_scenario(cls, scenario) -> "AdaptiveController":
+    def from_scenario(cls, scenario) -> AdaptiveController:
         return cls(params=scenario.adaptive, dt=scenario.dt)
 
     def reset(self, n_uavs: int, seed: int) -> None:

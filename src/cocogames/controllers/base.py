@@ -96,7 +96,7 @@ class Decision:
     @classmethod
     def accelerations(cls, accel: np.ndarray, obs: Observation, *,
                       hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
-                      **info) -> "Decision":
+                      **info) -> Decision:
         """Hold accelerations ``[n, 2]`` for the stage; planned = the unclipped prediction."""
         accel = np.asarray(accel, dtype=float)
         planned, _ = predict(obs.uav_pos, obs.uav_vel, accel, obs.tau)
@@ -105,7 +105,7 @@ class Decision:
     @classmethod
     def velocities(cls, vel: np.ndarray, obs: Observation, *,
                    hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
-                   **info) -> "Decision":
+                   **info) -> Decision:
         """Hold velocities ``[n, 2]`` (clipped to ``v_max``) for the stage."""
         u = np.clip(np.asarray(vel, dtype=float), -obs.v_max, obs.v_max)
         planned = np.array(obs.uav_pos, dtype=float)
@@ -127,7 +127,7 @@ class Controller(ABC):
     rng: np.random.Generator | None = None
 
     @classmethod
-    def from_scenario(cls, scenario) -> "Controller":
+    def from_scenario(cls, scenario) -> Controller:
         """The controller configured from ``scenario`` (default: ``cls()``)."""
         return cls()
 

@@ -17,8 +17,14 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from cocogames.config.sections import (DEFAULT_CHANNEL, ChannelParams, DiskParams, GameParams,
-                                       SwarmParams, UeParams)
+from cocogames.config.sections import (
+    DEFAULT_CHANNEL,
+    ChannelParams,
+    DiskParams,
+    GameParams,
+    SwarmParams,
+    UeParams,
+)
 from cocogames.game import StageSolver, StageTables, make_solver
 from cocogames.models.dynamics import acceleration_grid
 from cocogames.models.graph import hop_counts_from_links, neighbourhoods
@@ -74,7 +80,7 @@ class CocoController(Controller):
         self.threads = max(1, self.game.threads or os.cpu_count() or 1)
 
     @classmethod
-    def from_scenario(cls, scenario) -> "CocoController":
+    def from_scenario(cls, scenario) -> CocoController:
         return cls(scenario.game, swarm=scenario.swarm, channel=scenario.channel,
                    ue_height=scenario.ues.height)
 
@@ -145,7 +151,7 @@ class DiskController(CocoController):
         self.radius = DiskParams().radius if radius is None else float(radius)
 
     @classmethod
-    def from_scenario(cls, scenario) -> "DiskController":
+    def from_scenario(cls, scenario) -> DiskController:
         return cls(scenario.game, radius=scenario.disk.radius, swarm=scenario.swarm,
                    channel=scenario.channel, ue_height=scenario.ues.height)
 

@@ -18,8 +18,7 @@ import numpy as np
 
 from cocogames.config.sections import GameParams
 
-from .solver import (LocalGame, SolverResult, StageSolver, best_actions,
-                     equilibrium_diagnostics)
+from .solver import LocalGame, SolverResult, StageSolver, best_actions, equilibrium_diagnostics
 from .stage import StageGame
 
 __all__ = ["ReferenceSolver", "mean_field", "softmax_feasible"]

@@ -71,7 +71,7 @@ class StageTables:
     def build(cls, uav_pos, uav_vel, roi: Roi, hop_counts, game: GameParams | None = None, *,
               accelerations=None, tau: float = 1.0, v_max: float = 5.0,
               a_brake: float | None = None, ue_height: float = 1.5,
-              channel: ChannelParams = DEFAULT_CHANNEL) -> "StageTables":
+              channel: ChannelParams = DEFAULT_CHANNEL) -> StageTables:
         """Every UAV's predictions for every action (the same as
         :meth:`cocogames.game.stage.StageGame.build`, once per stage).
 
@@ -100,7 +100,7 @@ class StageTables:
     def n_uavs(self) -> int:
         return int(self.candidates.shape[0])
 
-    def local_game(self, members) -> "LocalGame":
+    def local_game(self, members) -> LocalGame:
         """The game over ``members`` (global indices, the player first)."""
         members = np.asarray(members, dtype=int)
         return LocalGame(self, members, self.hop_counts[np.ix_(members, members)])
@@ -193,7 +193,7 @@ class StageSolver(ABC):
     name: str = ""
 
     @classmethod
-    def from_scenario(cls, scenario) -> "StageSolver":
+    def from_scenario(cls, scenario) -> StageSolver:
         """The solver for ``scenario`` (the default takes no options)."""
         return cls()
 

@@ -20,8 +20,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cocogames.config.sections import COVERAGE_MODES, DEFAULT_CHANNEL, SETTLE_MODES, \
-    ChannelParams, GameParams, choice
+from cocogames.config.sections import (
+    COVERAGE_MODES,
+    DEFAULT_CHANNEL,
+    SETTLE_MODES,
+    ChannelParams,
+    GameParams,
+    choice,
+)
 from cocogames.models.channel import rss_between_dbm
 from cocogames.models.dynamics import acceleration_grid, braking_point, feasible_actions, predict
 from cocogames.models.graph import neighbourhoods
@@ -177,7 +183,7 @@ class StageGame:
               tau: float = 1.0, v_max: float = 5.0, settle: str = _DEFAULT.settle,
               effort_weight: float = _DEFAULT.effort_weight, a_brake: float | None = None,
               ue_height: float = 1.5, channel: ChannelParams = DEFAULT_CHANNEL,
-              players=None) -> "StageGame":
+              players=None) -> StageGame:
         """Build the stage game from the swarm state; the defaults are the scenario's
         (:class:`~cocogames.config.sections.GameParams`), ``settle="none"``,
         ``effort_weight=0`` give the paper's plain game.
@@ -215,7 +221,7 @@ class StageGame:
                    coast_action=coast, channel=channel)
 
     @classmethod
-    def from_local(cls, game) -> "StageGame":
+    def from_local(cls, game) -> StageGame:
         """The game of a :class:`~cocogames.game.solver.LocalGame` (the reference solver's
         input), from the stage's shared predictions."""
         t, p = game.tables, game.params

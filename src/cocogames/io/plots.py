@@ -42,7 +42,7 @@ def plot_trajectory(result, ax=None):
     if len(result.rois) > 1 and not np.allclose(result.rois[0].mean, result.rois[-1].mean):
         draw_roi_ellipse(ax, result.rois[0], ls="--", lw=1.0, alpha=0.6)
     draw_roi_ellipse(ax, result.rois[-1], label="ROI (95% ellipse)")
-    for i, g in ue.groupby("id"):
+    for _, g in ue.groupby("id"):
         moved = np.hypot(g["x"].iloc[-1] - g["x"].iloc[0], g["y"].iloc[-1] - g["y"].iloc[0])
         if moved > 1.0:
             ax.plot(g["x"], g["y"], color=UE_COLOR, lw=1.0, alpha=0.6)
@@ -56,13 +56,13 @@ def plot_trajectory(result, ax=None):
         for j in range(i + 1, len(xy)):
             if links[i, j]:
                 ax.plot(*xy[[i, j]].T, color=UAV_COLOR, ls=":", lw=1.0, alpha=0.8)
-    for i, g in uav.groupby("id"):
+    for _, g in uav.groupby("id"):
         ax.plot(g["x"], g["y"], color=UAV_COLOR, lw=1.2, alpha=0.8)
     ax.plot(xy[:, 0], xy[:, 1], "^", color=UAV_COLOR, ms=8, label="UAV (final)")
     ax.plot([], [], color=UAV_COLOR, ls=":", label="UAV-UAV link (final)")
     sc = result.scenario
     ax.set_title(f"{sc.controller} · {sc.preset} · {sc.swarm.n_uavs} UAVs · "
-                 f"k={sc.game.hops} · seed {sc.seed}")
+                 f"k={sc.game.hop_limit} · seed {sc.seed}")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")

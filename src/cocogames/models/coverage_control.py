@@ -170,7 +170,7 @@ class GaussianBasis:
 
     @classmethod
     def over_box(cls, lo, hi, per_axis: int, width: float, rotation=None,
-                 origin=None) -> "GaussianBasis":
+                 origin=None) -> GaussianBasis:
         """``per_axis x per_axis`` centres on a regular grid spanning a box.
 
         Parameters
@@ -206,7 +206,7 @@ class GaussianBasis:
         return cls(centres=centres, sigma=sigma, rotation=rot)
 
     @classmethod
-    def for_roi(cls, roi, per_axis: int, width: float) -> "GaussianBasis":
+    def for_roi(cls, roi, per_axis: int, width: float) -> GaussianBasis:
         """Basis over the ROI ellipse's bounding rectangle in its principal frame.
 
         The frame is the eigenvectors of ``Sigma``; the rectangle spans
@@ -278,7 +278,7 @@ class EllipseRegion:
     threshold: float
 
     @classmethod
-    def of_roi(cls, roi) -> "EllipseRegion":
+    def of_roi(cls, roi) -> EllipseRegion:
         return cls(np.asarray(roi.mean, float), np.asarray(roi.cov, float), float(roi.threshold))
 
     def line_interval(self, m: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

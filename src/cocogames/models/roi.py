@@ -40,7 +40,7 @@ class Roi:
 
     @classmethod
     def from_ue_positions(cls, ue_xy, cell_size: float = 10.0, level: float = 0.95,
-                          sigma_min: float = 10.0) -> "Roi":
+                          sigma_min: float = 10.0) -> Roi:
         """Build the ROI from UE ground positions.
 
         Parameters
@@ -64,7 +64,7 @@ class Roi:
         return cls._discretise(mean, cov, threshold, cell_size)
 
     @classmethod
-    def _discretise(cls, mean, cov, threshold, cell_size) -> "Roi":
+    def _discretise(cls, mean, cov, threshold, cell_size) -> Roi:
         inv = np.linalg.inv(cov)
         half = np.sqrt(threshold * np.diag(cov))  # bounding box of the ellipse
         lo = np.floor((mean - half) / cell_size)

@@ -10,8 +10,13 @@ import numpy as np
 
 from cocogames.config.sections import NetworkParams
 from cocogames.config.streams import METRIC_STREAM, NETWORK_STREAM, stream
-from cocogames.models.channel import (DEFAULT_CHANNEL, ChannelParams, rss_between_dbm,
-                                      sample_fading_db, sample_link_fading_db)
+from cocogames.models.channel import (
+    DEFAULT_CHANNEL,
+    ChannelParams,
+    rss_between_dbm,
+    sample_fading_db,
+    sample_link_fading_db,
+)
 from cocogames.models.graph import hop_counts_from_links
 
 from .base import NetworkBackend, NetworkState

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 import dataclasses
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +50,7 @@ class NetworkBackend(ABC):
         self.stage_period = float(stage_period)
 
     @classmethod
-    def from_scenario(cls, scenario) -> "NetworkBackend":
+    def from_scenario(cls, scenario) -> NetworkBackend:
         """The backend for one run of ``scenario``: its swarm size, channel, seed, stage period
         and the fields of its :attr:`options_section`."""
         options = (dataclasses.asdict(getattr(scenario, cls.options_section))
@@ -72,7 +72,7 @@ class NetworkBackend(ABC):
     def close(self) -> None:
         """Release whatever the backend holds (processes, simulators)."""
 
-    def __enter__(self) -> "NetworkBackend":
+    def __enter__(self) -> NetworkBackend:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -111,7 +111,7 @@ def import_ns():
 
 ns = import_ns()  # ImportError here tells make_backend that the extra is missing
 
-_ACTIVE: "Ns3Backend | None" = None  # NS-3 has one global simulator per process
+_ACTIVE: Ns3Backend | None = None  # NS-3 has one global simulator per process
 
 
 def _default(name: str):
@@ -362,8 +362,8 @@ class Ns3Backend(NetworkBackend):
         n = self.n_uavs
         nb = np.zeros((n, n), dtype=bool)
         for i, proto in enumerate(self._olsr):
-            for tup in proto.GetNeighbours():
-                j = self._index_of.get(tup.neighbourMainAddr.Get())
+            for tup in proto.GetNeighbors():
+                j = self._index_of.get(tup.neighborMainAddr.Get())
                 if j is not None and j != i and tup.status == tup.STATUS_SYM:
                     nb[i, j] = True
         return nb

@@ -1,4 +1,5 @@
-"""A finished run (:class:`SimulationResult`) and its files: ``config.toml``, ``metrics.parquet``, ``trajectory.parquet``,
+"""A finished run (:class:`SimulationResult`) and its files: ``config.toml``,
+``metrics.parquet``, ``trajectory.parquet``,
 ``summary.json``, ``trajectory.png`` and ``rss.png``; each written atomically."""
 
 from __future__ import annotations
@@ -10,8 +11,13 @@ import numpy as np
 import pandas as pd
 
 from cocogames.config import Scenario, load_scenario, scenario_to_toml
-from cocogames.io.files import (prepare_output_dir, save_figure, write_json, write_parquet,
-                                write_text)
+from cocogames.io.files import (
+    prepare_output_dir,
+    save_figure,
+    write_json,
+    write_parquet,
+    write_text,
+)
 from cocogames.models.roi import Roi
 
 __all__ = ["RUN_FILES", "SimulationResult", "write_run", "run_is_complete", "load_run"]

@@ -8,7 +8,7 @@ after the last stage) integrate the UAVs and UEs over the stage.
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -56,6 +56,8 @@ class Simulator:
         self.traj: list[tuple] = []
         self.rois: list[Roi] = []
         self.links = np.zeros((scenario.swarm.n_uavs,) * 2, dtype=bool)
+        #: the last stage's wall time per part, s: roi, network, controller, metrics
+        self.timings: dict[str, float] = {}
 
     @property
     def done(self) -> bool:
@@ -65,16 +67,21 @@ class Simulator:
         """Run one stage; returns its metrics row."""
         sc = self.scenario
         r = sc.roi
+        t0 = time.perf_counter()
         roi = Roi.from_ue_positions(self.ues.pos[:, :2], r.cell_size, r.level, r.sigma_min)
+        t1 = time.perf_counter()
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
                           roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
                           v_max=sc.swarm.v_max)
-        t0 = time.perf_counter()
+        t2 = time.perf_counter()
         decision = self.controller.act(obs)
-        stage_time = time.perf_counter() - t0
+        t3 = time.perf_counter()
+        stage_time = t3 - t2
         row = self._metrics_row(obs, net, decision, stage_time)
+        self.timings = {"roi": t1 - t0, "network": t2 - t1, "controller": stage_time,
+                        "metrics": time.perf_counter() - t3}
         self.rows.append(row)
         self.rois.append(roi)
         self._record_trajectory()

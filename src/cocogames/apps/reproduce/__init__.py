@@ -1,0 +1,41 @@
+"""Reproducing the paper's Section V (SPEC §10): plan the runs, execute them, aggregate, draw.
+
+Runs are grouped by experiment (:class:`Experiment`: a controller on a preset) and
+configuration (swarm size n, hop limit k); each trial is a seed. Every run is written
+atomically to ``DIR/runs/<experiment>/<config>/seed-<s>/`` in the format of ``coco run``, so
+a reproduction interrupted at any point can be resumed: complete runs are skipped, broken
+ones redone. Runs execute on a local process pool by default, or as Ray tasks (``ray=...``);
+plug-ins registered in this process run in either.
+
+Modules: :mod:`.plan` (figures, experiments, :class:`RunSpec`), :mod:`.execute` (running
+specs), :mod:`.aggregate` (tables, summary, claims), :mod:`.report` (figures and pages) and
+:mod:`.run` (:func:`reproduce`, which strings them together).
+"""
+
+from cocogames.apps.reproduce.aggregate import KEYS, evaluate_claims, load_tables, lookup, summarize
+from cocogames.apps.reproduce.execute import (
+    RunOutcome,
+    execute,
+    pending_runs,
+    ray_pythonpath,
+    run_one,
+)
+from cocogames.apps.reproduce.plan import (
+    FIGURES,
+    HOP_LIMITS,
+    SWARM_SIZES,
+    Experiment,
+    RunSpec,
+    config_label,
+    experiments_for,
+    parse_figures,
+    plan_runs,
+)
+from cocogames.apps.reproduce.report import FIG3B_CASES, markdown_report, write_figures, write_index
+from cocogames.apps.reproduce.run import ReproductionResult, reproduce
+
+__all__ = ["FIGURES", "SWARM_SIZES", "HOP_LIMITS", "FIG3B_CASES", "parse_figures",
+           "Experiment", "RunSpec", "config_label", "experiments_for", "plan_runs",
+           "RunOutcome", "run_one", "pending_runs", "execute", "ray_pythonpath", "KEYS",
+           "load_tables", "lookup", "summarize", "evaluate_claims", "write_figures",
+           "markdown_report", "write_index", "ReproductionResult", "reproduce"]

@@ -1,0 +1,79 @@
+"""``reproduce()``: plan the runs, execute them, aggregate every finished run, judge the claims
+and write the figures and pages."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from cocogames.apps.reproduce.aggregate import evaluate_claims, load_tables, summarize
+from cocogames.apps.reproduce.execute import RunOutcome, execute
+from cocogames.apps.reproduce.plan import FIGURES, parse_figures, plan_runs
+from cocogames.apps.reproduce.report import FIG3B_CASES, markdown_report, write_figures, write_index
+from cocogames.config import ChannelParams
+from cocogames.io.files import atomic_write, prepare_output_dir, write_json, write_text
+
+__all__ = ["ReproductionResult", "reproduce"]
+
+
+@dataclass
+class ReproductionResult:
+    """What :func:`reproduce` did: the output folder, one outcome per planned run, the
+    summary table (as in ``summary.csv``), the claims (as in ``claims.json``), the figure
+    files drawn this time, and the wall time."""
+
+    root: Path
+    outcomes: list[RunOutcome]
+    summary: pd.DataFrame
+    claims: list[dict]
+    figures: list[str]
+    wall_time_s: float
+
+    @property
+    def failures(self) -> list[RunOutcome]:
+        """The outcomes of the runs that failed."""
+        return [o for o in self.outcomes if not o.ok]
+
+
+def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
+              workers: int | None = None, ray=None, resume: bool = False,
+              duration_factor: float = 1.0, progress: Callable | None = None,
+              on_plan: Callable[[int], None] | None = None,
+              fig3b_cases=FIG3B_CASES) -> ReproductionResult:
+    """Run the experiments behind ``figures`` and write runs, ``summary.csv``,
+    ``claims.json``, ``summary.md``, figures and ``index.html`` under ``out``. An existing
+    non-empty ``out`` needs ``resume``.
+
+    ``workers``, ``ray`` and ``progress`` are those of :func:`~.execute.execute`;
+    ``on_plan`` is called with the number of planned runs before any runs.
+    """
+    figures = parse_figures(figures)
+    root = prepare_output_dir(out, force=resume)
+    start = time.perf_counter()
+    specs = plan_runs(figures, trials, backend, duration_factor)
+    if on_plan:
+        on_plan(len(specs))
+    outcomes = execute(specs, root, workers, ray, resume, progress)
+    # aggregate every finished run in the folder, so that a resume with fewer figures never
+    # shrinks summary.csv, the claims or the index
+    everything = plan_runs(FIGURES, trials, backend, duration_factor)
+    runs, ts = load_tables(everything, root)
+    summary = summarize(runs)
+    with atomic_write(root / "summary.csv") as tmp:
+        summary.to_csv(tmp, index=False)
+    claims = evaluate_claims(summary, runs, ts) if len(runs) else []
+    fig_files = write_figures(root, figures, specs, ts, ChannelParams(), trials, fig3b_cases)
+    wall = time.perf_counter() - start
+    failures = [f"{o.spec.label}: {o.error}" for o in outcomes if not o.ok]
+    skipped = sum(o.skipped for o in outcomes)
+    write_json(root / "claims.json", {"claims": claims, "wall_time_s": wall,
+                                      "runs": len(outcomes), "runs_already_complete": skipped,
+                                      "failures": failures})
+    shown = [f"fig{f}.png" for f in FIGURES if (root / f"fig{f}.png").is_file()]
+    write_index(root, shown, summary, claims, failures, wall)
+    write_text(root / "summary.md", markdown_report(summary, claims, wall))
+    return ReproductionResult(root, outcomes, summary, claims, fig_files, wall)
