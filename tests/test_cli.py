@@ -114,3 +114,27 @@ def test_unknown_controller_is_refused_with_the_choices(tmp_path):
     assert "unknown controller 'lloid'" in result.output
     assert "did you mean 'lloyd'" in result.output and "Traceback" not in result.output
     assert not (tmp_path / "o").exists()  # refused before anything was written
+
+
+def test_a_users_controller_runs_from_the_cli_and_its_config_replays(tmp_path, still_module):
+    """Oracle: the written config.toml names the controller as module:Class, and replaying it
+    gives the same trajectory file; the user's controller (hold still) leaves every UAV at
+    speed 0."""
+    import subprocess
+    import sys
+
+    import pandas as pd
+    still_module("my_ctrl")
+    cli = [sys.executable, "-m", "cocogames.apps.cli", "run", "-q", "--duration", "3"]
+    first = subprocess.run(cli + ["--controller", "my_ctrl:Still", "--out", "a"], cwd=tmp_path,
+                           capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    assert 'controller = "my_ctrl:Still"' in (tmp_path / "a" / "config.toml").read_text()
+    again = subprocess.run([sys.executable, "-m", "cocogames.apps.cli", "run", "-q",
+                            "a/config.toml", "--out", "b"], cwd=tmp_path, capture_output=True,
+                           text=True)
+    assert again.returncode == 0, again.stderr
+    ta = pd.read_parquet(tmp_path / "a" / "trajectory.parquet")
+    tb = pd.read_parquet(tmp_path / "b" / "trajectory.parquet")
+    assert ta.equals(tb)
+    assert (ta[ta["kind"] == "uav"][["vx", "vy"]] == 0).all().all()

@@ -76,17 +76,40 @@ def test_plugin_names_are_checked_when_built_with_suggestions():
         SOLVERS.resolve("fastest")
 
 
-def test_module_class_spec_resolves_from_the_current_folder(tmp_path, monkeypatch):
+def test_module_class_spec_resolves_from_the_current_folder(tmp_path, monkeypatch, still_module):
     """Oracle: a module written to the current folder is importable as module:Class and builds
     the user's class, as `coco run --controller mymod:Still` would."""
-    (tmp_path / "mymod_conformance.py").write_text(
-        "import numpy as np\n"
-        "from cocogames.controllers import Controller, Decision\n"
-        "class Still(Controller):\n"
-        "    name = 'still'\n"
-        "    def act(self, obs):\n"
-        "        return Decision.velocities(np.zeros((obs.n_uavs, 2)), obs)\n")
+    still_module("mymod_conformance")
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("sys.path", [p for p in __import__("sys").path if p not in ("", ".")])
     ctrl = CONTROLLERS.build("mymod_conformance:Still", Scenario())
     assert type(ctrl).__name__ == "Still"
+
+
+# --- one source of defaults ------------------------------------------------------------------
+
+def test_constructors_without_arguments_give_the_scenario_defaults():
+    """Oracle: the default scenario: every no-argument constructor equals the plug-in built
+    from Scenario(), and flying CoCoController() reproduces the default run exactly."""
+    import dataclasses
+
+    from cocogames import simulate
+    from cocogames.config import AdaptiveParams, DiskParams, GameParams, NetworkParams
+    from cocogames.controllers.adaptive import AdaptiveController, LloydController
+    from cocogames.controllers.coco import CocoController, DiskController
+    from cocogames.game.fast import FastSolver
+    from cocogames.network import AnalyticBackend
+    from cocogames.sim import Simulator
+
+    sc = Scenario()
+    a, b = CocoController(), CocoController.from_scenario(sc)
+    assert a.game == b.game == GameParams() and type(a.solver) is type(b.solver) is FastSolver
+    assert np.array_equal(a.accelerations, b.accelerations) and a.ue_height == b.ue_height
+    d = DiskController()
+    assert d.radius == DiskParams().radius and d.game == dataclasses.replace(GameParams(),
+                                                                            hop_limit=1)
+    assert AdaptiveController().params == AdaptiveParams() and AdaptiveController().dt == sc.dt
+    assert LloydController().gain == AdaptiveParams().gain
+    assert AnalyticBackend(5).link_hold == NetworkParams().link_hold
+    run = Simulator(sc, controller=CocoController()).run()
+    assert run.trajectory.equals(simulate(sc).trajectory)

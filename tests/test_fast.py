@@ -1,41 +1,58 @@
-"""The fast solver (cocogames.fast) gives the reference path's answers.
+"""The fast solver (cocogames.game.fast) gives the reference path's answers.
 
 Random instances: 1-7 players scattered over ~100 m, moving, random (possibly asymmetric,
 partly unreachable) hop matrices, ROIs from random UEs; both coverage modes, settle "none" and
 "braking", rest tolerance 0 and > 0. Marginals must agree to 1e-9, actions and sweep counts
 exactly.
+
+The reference answer is built independently of the stage tables wherever possible:
+``mean_field(StageGame.build(...))`` over the members' own states, against
+``FastSolver().solve(StageTables.build(...).local_game(members), prepared)``.
 """
 
 import numpy as np
 import pytest
 
+from cocogames.config import GameParams, Scenario, scale_scenario
 from cocogames.controllers.coco import CocoController
-from cocogames.fast import SwarmTables, solve_local
-from cocogames.game import StageGame
-from cocogames.roi import Roi
-from cocogames.scenarios import Scenario, scale_scenario
-from cocogames.simulate import simulate
-from cocogames.solvers import mean_field
+from cocogames.game import StageTables, make_solver
+from cocogames.game.fast import FastSolver
+from cocogames.game.reference import ReferenceSolver, mean_field
+from cocogames.game.stage import StageGame, neighbourhoods
+from cocogames.models.roi import Roi
+from cocogames.sim.simulator import simulate
 
 
 def random_instance(seed):
+    """``(pos, vel, roi, hop_counts)`` of a random swarm of 1-7 UAVs."""
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 8))
     pos = np.column_stack([rng.normal(0, 40, (n, 2)), np.full(n, 20.0)])
     vel = np.column_stack([rng.uniform(-5, 5, (n, 2)), np.zeros(n)])
     roi = Roi.from_ue_positions(rng.normal(0, 1, (int(rng.integers(2, 8)), 2)) * [60, 30])
-    hops = rng.integers(1, 5, (n, n)).astype(float)
-    hops[rng.random((n, n)) < 0.2] = np.inf
+    hop_counts = rng.integers(1, 5, (n, n)).astype(float)
+    hop_counts[rng.random((n, n)) < 0.2] = np.inf
     if rng.random() < 0.5:
-        hops = np.minimum(hops, hops.T)
-    np.fill_diagonal(hops, 0)
-    return pos, vel, roi, hops
+        hop_counts = np.minimum(hop_counts, hop_counts.T)
+    np.fill_diagonal(hop_counts, 0)
+    return pos, vel, roi, hop_counts
+
+
+def solve_fast(pos, vel, roi, hop_counts, members, params, prepare=True, **table_options):
+    """The fast solver through the StageSolver interface: stage tables over the whole swarm,
+    the stage-wide preparation (shared pair tables) unless ``prepare`` is false, one local
+    game over ``members``."""
+    tables = StageTables.build(pos, vel, roi, hop_counts, params, **table_options)
+    solver = FastSolver()
+    prepared = solver.prepare(tables) if prepare else None
+    return solver.solve(tables.local_game(members), prepared)
 
 
 def assert_same(ref, fast):
     assert ref.sweeps == fast.sweeps
     assert ref.converged == fast.converged
     np.testing.assert_array_equal(ref.actions, fast.actions)
+    assert np.shape(ref.marginals) == np.shape(fast.marginals)
     for a, b in zip(ref.marginals, fast.marginals, strict=True):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
     assert fast.residual == pytest.approx(ref.residual, abs=1e-7)
@@ -46,59 +63,94 @@ def assert_same(ref, fast):
 @pytest.mark.parametrize("settle", ["none", "braking"])
 @pytest.mark.parametrize("rest_tolerance", [0.0, 0.05])
 def test_fast_matches_reference_on_random_instances(coverage, settle, rest_tolerance):
+    """Oracle: the reference path, mean_field(StageGame.build(...)) with the same settings;
+    marginals to 1e-9, actions, sweeps and convergence exactly, diagnostics to 1e-7."""
     for seed in range(12):
-        pos, vel, roi, hops = random_instance(seed)
-        ref = mean_field(StageGame.build(pos, vel, roi, hops, coverage, settle=settle),
+        pos, vel, roi, hop_counts = random_instance(seed)
+        ref = mean_field(StageGame.build(pos, vel, roi, hop_counts, coverage, settle=settle),
                          rest_tolerance=rest_tolerance)
-        tables = SwarmTables.build(pos, vel, roi, settle=settle)
-        fast = solve_local(tables, np.arange(len(pos)), hops, coverage=coverage,
-                           rest_tolerance=rest_tolerance)
+        params = GameParams(coverage=coverage, settle=settle, rest_tolerance_db=rest_tolerance)
+        fast = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), params)
         assert_same(ref, fast)
 
 
 @pytest.mark.parametrize("coverage", ["expected", "fixed"])
 def test_fast_matches_reference_with_effort_and_a_coarse_action_grid(coverage):
+    """Oracle: the reference path, mean_field(StageGame.build(...)) with settle
+    "braking+effort", effort weight 0.05 and a 3 x 3 action grid; marginals to 1e-9, actions
+    and sweeps exactly."""
     accels = np.array([[a, b] for a in (-2.0, 0.0, 2.0) for b in (-2.0, 0.0, 2.0)])
     for seed in range(12, 20):
-        pos, vel, roi, hops = random_instance(seed)
-        opts = dict(settle="braking+effort", effort_weight=0.05, accelerations=accels)
-        ref = mean_field(StageGame.build(pos, vel, roi, hops, coverage, **opts))
-        tables = SwarmTables.build(pos, vel, roi, **opts)
-        assert_same(ref, solve_local(tables, np.arange(len(pos)), hops, coverage=coverage))
+        pos, vel, roi, hop_counts = random_instance(seed)
+        ref = mean_field(StageGame.build(pos, vel, roi, hop_counts, coverage,
+                                         settle="braking+effort", effort_weight=0.05,
+                                         accelerations=accels), rest_tolerance=0.0)
+        params = GameParams(coverage=coverage, settle="braking+effort", effort_weight=0.05,
+                            rest_tolerance_db=0.0)
+        fast = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), params,
+                          accelerations=accels)
+        assert_same(ref, fast)
 
 
 def test_fast_matches_reference_on_a_dense_clique_with_many_cells():
-    """Many contested cells and neighbours per cell: the sorted supports are exercised."""
+    """Oracle: the reference path, mean_field(StageGame.build(...)). Many contested cells and
+    neighbours per cell, so the sorted supports are exercised (n_contested > 0)."""
     rng = np.random.default_rng(3)
     pos = np.column_stack([rng.uniform(-15, 15, (9, 2)), np.full(9, 20.0)])
     vel = np.column_stack([rng.uniform(-3, 3, (9, 2)), np.zeros(9)])
     roi = Roi.from_ue_positions(rng.normal(0, 1, (20, 2)) * [40, 40])
-    hops = np.ones((9, 9)) - np.eye(9)
+    hop_counts = np.ones((9, 9)) - np.eye(9)
     for coverage in ("expected", "fixed"):
-        ref = mean_field(StageGame.build(pos, vel, roi, hops, coverage, settle="braking"))
-        fast = solve_local(SwarmTables.build(pos, vel, roi, settle="braking"), np.arange(9),
-                           hops, coverage=coverage)
+        ref = mean_field(StageGame.build(pos, vel, roi, hop_counts, coverage, settle="braking"),
+                         rest_tolerance=0.0)
+        params = GameParams(coverage=coverage, settle="braking", rest_tolerance_db=0.0)
+        fast = solve_fast(pos, vel, roi, hop_counts, np.arange(9), params)
         assert_same(ref, fast)
-        assert fast.n_contested > 0
+        assert fast.extra["n_contested"] > 0
 
 
-def test_fast_handles_members_subset_in_player_order():
-    """A local game over a subset of the swarm, in V_i order (i first)."""
-    pos, vel, roi, hops = random_instance(5)
+@pytest.mark.parametrize("prepare", [True, False])
+def test_fast_handles_members_subset_in_player_order(prepare):
+    """Oracle: the reference path on the members' own states and hop counts,
+    mean_field(StageGame.build(pos[members], ...)). A local game over a subset of the swarm,
+    in V_i order (i first), with the stage's shared pair tables (prepared) and with per-game
+    ones (no preparation)."""
+    pos, vel, roi, _ = random_instance(5)
     pos = np.vstack([pos, pos + [30.0, -20.0, 0.0]])
     vel = np.vstack([vel, -vel])
     n = len(pos)
-    hops = np.ones((n, n)) * 2 - 2 * np.eye(n)
+    hop_counts = np.ones((n, n)) * 2 - 2 * np.eye(n)
     members = np.array([3, 0, 1, 5])[: n]
-    sub = hops[np.ix_(members, members)]
+    sub = hop_counts[np.ix_(members, members)]
     ref = mean_field(StageGame.build(pos[members], vel[members], roi, sub, "expected",
-                                     settle="braking"))
-    fast = solve_local(SwarmTables.build(pos, vel, roi, settle="braking"), members, sub)
+                                     settle="braking"), rest_tolerance=0.0)
+    params = GameParams(coverage="expected", settle="braking", rest_tolerance_db=0.0)
+    fast = solve_fast(pos, vel, roi, hop_counts, members, params, prepare=prepare)
     assert_same(ref, fast)
+
+
+@pytest.mark.parametrize("coverage", ["expected", "fixed"])
+def test_fast_and_reference_solvers_agree_on_every_local_game(coverage):
+    """Oracle: ReferenceSolver (StageGame.from_local + mean_field) on the same StageTables.
+    Every UAV's local game V_i = {i} ∪ N_i of random swarms, solvers from the registry
+    (make_solver), one preparation per stage; marginals to 1e-9, actions and sweeps
+    exactly."""
+    fast_solver, ref_solver = make_solver("fast"), make_solver("reference")
+    assert isinstance(fast_solver, FastSolver) and isinstance(ref_solver, ReferenceSolver)
+    for seed in range(20, 28):
+        pos, vel, roi, hop_counts = random_instance(seed)
+        params = GameParams(coverage=coverage)
+        tables = StageTables.build(pos, vel, roi, hop_counts, params)
+        fast_prep, ref_prep = fast_solver.prepare(tables), ref_solver.prepare(tables)
+        for i, nb in enumerate(neighbourhoods(hop_counts, params.hop_limit)):
+            game = tables.local_game(np.concatenate([[i], nb]))
+            assert_same(ref_solver.solve(game, ref_prep), fast_solver.solve(game, fast_prep))
 
 
 @pytest.mark.parametrize("solve", ["distributed", "centralized"])
 def test_simulation_is_the_same_with_both_solvers(solve):
+    """Oracle: the same scenario simulated with the reference solver; trajectories and
+    RSS to 1e-9, sweep counts exactly."""
     sc = Scenario(duration=6.0, swarm=Scenario().swarm, game=Scenario().game).replace(
         game__solve=solve)
     fast = simulate(sc)
@@ -111,6 +163,7 @@ def test_simulation_is_the_same_with_both_solvers(solve):
 
 
 def test_disk_controller_is_the_same_with_both_solvers():
+    """Oracle: the disk baseline simulated with the reference solver; positions to 1e-9."""
     sc = Scenario(duration=4.0, controller="disk")
     fast = simulate(sc)
     ref = simulate(sc.replace(game__solver="reference"))
@@ -118,12 +171,21 @@ def test_disk_controller_is_the_same_with_both_solvers():
                                ref.trajectory[["x", "y"]].to_numpy(), atol=1e-9)
 
 
-def test_controller_rejects_an_unknown_solver():
+def test_controller_picks_and_rejects_solvers_by_name():
+    """Oracle: the registry's names; GameParams.solver "reference" gives a ReferenceSolver,
+    the default a FastSolver, an instance passed in is used as it is, and an unknown name is a
+    ValueError naming the solver key."""
+    assert isinstance(CocoController().solver, FastSolver)
+    assert isinstance(CocoController(GameParams(solver="reference")).solver, ReferenceSolver)
+    mine = ReferenceSolver()
+    assert CocoController(solver=mine).solver is mine
     with pytest.raises(ValueError, match="solver"):
-        CocoController(solver="gpu")
+        CocoController(GameParams(solver="gpu"))
 
 
 def test_scale_preset_grows_with_n():
+    """Oracle: the preset's documented scaling: n UEs, spread ∝ sqrt(n), 50 m spacing, about
+    25 ROI cells per UAV."""
     small, big = scale_scenario(8), scale_scenario(200)
     assert small.preset == big.preset == "scale"
     assert (small.ues.n_ues, big.ues.n_ues) == (8, 200)
@@ -135,12 +197,14 @@ def test_scale_preset_grows_with_n():
 
 
 def test_tiled_classification_equals_the_per_cell_one():
-    from cocogames.fast import _classify, _classify_tiled
-    from cocogames.game import neighborhoods
+    """Oracle: the plain per-cell classification _classify; the tiled one must give the
+    same class for every player and cell."""
+    from cocogames.game.fast import _classify, _classify_tiled
     for seed in range(10):
-        pos, vel, roi, hops = random_instance(seed)
-        t = SwarmTables.build(pos, vel, roi, settle="braking")
-        nbs = neighborhoods(hops, 3)
+        pos, vel, roi, hop_counts = random_instance(seed)
+        tables = StageTables.build(pos, vel, roi, hop_counts, GameParams(settle="braking"))
+        t = FastSolver().prepare(tables)
+        nbs = neighbourhoods(hop_counts, 3)
         ptr = np.concatenate([[0], np.cumsum([len(x) for x in nbs])]).astype(np.int64)
         idx = (np.concatenate(nbs) if ptr[-1] else np.zeros(0)).astype(np.int64)
         c = [np.ascontiguousarray(t.centres[:, i]) for i in range(3)]
@@ -149,25 +213,43 @@ def test_tiled_classification_equals_the_per_cell_one():
         np.testing.assert_array_equal(plain, tiled)
 
 
-def test_vectorised_best_actions_break_ties_like_the_reference():
-    from types import SimpleNamespace
+def _best_actions_per_player(q, velocities, accelerations, rest_tolerance):
+    """The executed actions one player at a time: the tied set (log Q within the tolerance of
+    the max, or Q within 1e-12 of it at tolerance 0), then a lexsort of it by predicted speed
+    (rounded to 1e-9), then |a|², then index."""
+    effort = np.einsum("ak,ak->a", accelerations, accelerations)
+    out = np.empty(len(q), dtype=int)
+    for i, qi in enumerate(q):
+        if rest_tolerance > 0:
+            with np.errstate(divide="ignore"):
+                logq = np.log(qi)
+            ties = np.flatnonzero(logq >= logq.max() - rest_tolerance)
+        else:
+            ties = np.flatnonzero(qi >= qi.max() - 1e-12)
+        v = velocities[i][ties]
+        speed = np.round(np.einsum("ak,ak->a", v, v), 9)
+        out[i] = ties[np.lexsort((effort[ties], speed))[0]]
+    return out
 
-    from cocogames.dynamics import acceleration_grid
-    from cocogames.fast import _best_actions
-    from cocogames.solvers import best_actions
+
+def test_best_actions_break_ties_like_a_per_player_loop():
+    """Oracle: a hand-written per-player loop (lexsort over each player's tied set by speed,
+    then |a|, then index). Random marginals with many exact ties and integer velocities (many
+    equal speeds), tolerances 0, 0.01 and 0.5 dB."""
+    from cocogames.game.solver import best_actions
+    from cocogames.models.dynamics import acceleration_grid
     rng = np.random.default_rng(0)
     accels = acceleration_grid()
-    for trial in range(200):
+    for _ in range(200):
         P = int(rng.integers(1, 6))
         vel = np.concatenate([rng.integers(-4, 5, (P, 49, 2)).astype(float),
                               np.zeros((P, 49, 1))], axis=2)
         q = rng.choice([0.0, 0.5, 1.0, 1.0 + 1e-3], size=(P, 49))  # many exact ties
         q[:, 0] += 1e-9
         q /= q.sum(axis=1, keepdims=True)
-        game = SimpleNamespace(accelerations=accels, velocities=list(vel), n_players=P)
         for tol in (0.0, 0.01, 0.5):
-            np.testing.assert_array_equal(_best_actions(q, vel, accels, tol),
-                                          best_actions(game, list(q), tol))
+            np.testing.assert_array_equal(best_actions(q, vel, accels, tol),
+                                          _best_actions_per_player(q, vel, accels, tol))
 
 
 def test_thread_pool_gives_the_same_run():
@@ -176,8 +258,6 @@ def test_thread_pool_gives_the_same_run():
     import pandas as pd
 
     from cocogames import simulate
-    from cocogames.controllers.coco import CocoController
-    from cocogames.scenarios import scale_scenario
 
     sc = scale_scenario(40).replace(duration=3.0)
     assert 40 >= CocoController.MIN_GAMES_FOR_THREADS

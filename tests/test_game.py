@@ -1,26 +1,37 @@
-"""Stage game and mean field: brute force on tiny games, Monte Carlo, hand-computed payoffs."""
+"""Stage game and mean field: brute force on tiny games, Monte Carlo, hand-computed payoffs, and
+the scenario defaults of the game's constructors."""
 
+import dataclasses
 import itertools
 
 import numpy as np
 import pytest
 
-from cocogames.channel import rss_between_dbm
-from cocogames.dynamics import acceleration_grid
-from cocogames.game import StageGame, expected_max_coverage, neighborhoods
-from cocogames.roi import Roi
-from cocogames.solvers import mean_field, softmax_feasible
+from cocogames.config import GameParams
+from cocogames.game import StageTables
+from cocogames.game.reference import ReferenceSolver, mean_field, softmax_feasible
+from cocogames.game.stage import StageGame, expected_max_coverage, neighbourhoods
+from cocogames.models.channel import rss_between_dbm
+from cocogames.models.dynamics import acceleration_grid
+from cocogames.models.roi import Roi
 
 COARSE = acceleration_grid(3.0, 3.0)  # 3 x 3 actions keep brute force small
 
 
-def _random_game(seed, n, coverage, roi, settle="none", hops=None):
+def _random_state(seed, n):
+    """``(pos, vel)`` of n moving UAVs within ~50 m."""
     rng = np.random.default_rng(seed)
     pos = np.column_stack([rng.normal(0, 25, (n, 2)), np.full(n, 20.0)])
     vel = np.column_stack([rng.uniform(-4, 4, (n, 2)), np.zeros(n)])
-    if hops is None:
-        hops = np.ones((n, n)) - np.eye(n)
-    return StageGame.build(pos, vel, roi, hops, coverage, accelerations=COARSE, settle=settle)
+    return pos, vel
+
+
+def _random_game(seed, n, coverage, roi, settle="none", hop_counts=None):
+    pos, vel = _random_state(seed, n)
+    if hop_counts is None:
+        hop_counts = np.ones((n, n)) - np.eye(n)
+    return StageGame.build(pos, vel, roi, hop_counts, coverage, accelerations=COARSE,
+                           settle=settle)
 
 
 def _brute_expected_payoffs(game, i, marginals):
@@ -46,7 +57,7 @@ def test_mean_field_is_a_fixed_point_by_brute_force(coverage, n, small_roi):
     marginals, log Q_i = E[M_i] - log Z_i (residual < 1e-6) and argmax Q_i is a best response
     (gap 0), for every player, in both coverage modes."""
     game = _random_game(10 + n, n, coverage, small_roi)
-    res = mean_field(game, tol=1e-10, max_sweeps=500)
+    res = mean_field(game, tol=1e-10, max_sweeps=500, rest_tolerance=0.0)
     assert res.converged
     for i in range(n):
         e = _brute_expected_payoffs(game, i, res.marginals)
@@ -89,14 +100,15 @@ def test_expected_max_with_degenerate_marginals_is_the_plain_max(small_roi):
 
 
 def test_payoff_by_hand_for_two_uavs_and_one_cell():
-    """Oracle: a hand-built ROI of one cell; M_0 = alpha_a * max(RSS_0, RSS_1) + alpha_b * RSS_01."""
+    """Oracle: a hand-built ROI of one cell;
+    M_0 = alpha_a * max(RSS_0, RSS_1) + alpha_b * RSS_01."""
     roi = Roi(mean=np.zeros(2), cov=np.eye(2) * 100, threshold=5.991,
               cells=np.array([[0.0, 0.0]]), weights=np.array([1.0]), cell_size=10.0)
     pos = np.array([[10.0, 0.0, 20.0], [40.0, 0.0, 20.0]])
     vel = np.zeros((2, 3))
     zero = np.array([[0.0, 0.0]])
     game = StageGame.build(pos, vel, roi, np.array([[0, 1], [1, 0.0]]), "expected",
-                           accelerations=zero, alpha_b=0.5)
+                           accelerations=zero, alpha_b=0.5, settle="none")
     cell = np.array([0.0, 0.0, 1.5])
     r0, r1 = rss_between_dbm(pos[0], cell), rss_between_dbm(pos[1], cell)
     expected = max(r0, r1) + 0.5 * rss_between_dbm(pos[0], pos[1])
@@ -104,9 +116,11 @@ def test_payoff_by_hand_for_two_uavs_and_one_cell():
 
 
 def test_isolated_player_maximises_its_own_coverage(small_roi):
-    """Oracle: with N_i empty the coverage term is sum_r psi_R(c_i(a), r) p(r), computed directly."""
-    game = _random_game(5, 2, "expected", small_roi, hops=np.array([[0, np.inf], [np.inf, 0]]))
-    assert len(game.neighbors[0]) == 0
+    """Oracle: with N_i empty the coverage term is sum_r psi_R(c_i(a), r) p(r), computed
+    directly."""
+    game = _random_game(5, 2, "expected", small_roi,
+                        hop_counts=np.array([[0, np.inf], [np.inf, 0]]))
+    assert len(game.neighbours[0]) == 0
     direct = game.fields[0] @ game.weights
     np.testing.assert_allclose(game.expected_payoffs(0, [None, None]), direct)
 
@@ -123,8 +137,8 @@ def test_candidates_are_one_stage_predictions(small_roi):
 
 def test_neighbourhoods_follow_the_hop_limit():
     """Oracle: a hand-written hop matrix of a 4-node line."""
-    hops = np.array([[0, 1, 2, 3], [1, 0, 1, 2], [2, 1, 0, 1], [3, 2, 1, 0]], dtype=float)
-    nb = neighborhoods(hops, 2)
+    hop_counts = np.array([[0, 1, 2, 3], [1, 0, 1, 2], [2, 1, 0, 1], [3, 2, 1, 0]], dtype=float)
+    nb = neighbourhoods(hop_counts, 2)
     assert [list(x) for x in nb] == [[1, 2], [0, 2, 3], [0, 1, 3], [1, 2]]
 
 
@@ -134,6 +148,60 @@ def test_rest_tolerance_prefers_coming_to_rest(small_roi):
     pos = np.array([[0.0, 0.0, 20.0]])
     vel = np.array([[2.0, -1.0, 0.0]])
     game = StageGame.build(pos, vel, small_roi, np.zeros((1, 1)), "fixed", alpha_a=0.0,
-                           alpha_b=0.0)
+                           alpha_b=0.0, settle="none")
     res = mean_field(game, rest_tolerance=0.01)
     np.testing.assert_allclose(game.accelerations[res.actions[0]], [-2.0, 1.0])
+
+
+def _assert_same_games(a: StageGame, b: StageGame):
+    """Every data field of two stage games equal (caches excluded)."""
+    for f in dataclasses.fields(StageGame):
+        if f.name.startswith("_"):
+            continue
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, list):
+            assert len(x) == len(y), f.name
+            for u, v in zip(x, y, strict=True):
+                np.testing.assert_array_equal(u, v, err_msg=f.name)
+        elif isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        else:
+            assert x == y, f.name
+
+
+def test_stage_game_with_no_options_is_the_scenario_default_game(small_roi):
+    """Oracle: the game built from GameParams() defaults through the solver interface,
+    StageGame.from_local(StageTables.build(..., GameParams()).local_game(...)). StageGame.build
+    with no keyword options must give the same fields (coverage, hop limit via the
+    neighbourhoods, weights, settle via the evaluation points, effort) and the same expected
+    payoffs; mean_field with no options must give ReferenceSolver's answer with GameParams()
+    (tol, sweep cap, rest tolerance)."""
+    n = 5
+    pos, vel = _random_state(2, n)
+    line = np.arange(n)
+    hop_counts = np.abs(line[:, None] - line[None, :]).astype(float)  # 0 and 4 are 4 hops apart
+    members = np.arange(n)
+    default = StageGame.build(pos, vel, small_roi, hop_counts)
+    tables = StageTables.build(pos, vel, small_roi, hop_counts, GameParams())
+    assert tables.game == GameParams()
+    assert StageTables.build(pos, vel, small_roi, hop_counts).game == GameParams()
+    local = tables.local_game(members)
+    scenario = StageGame.from_local(local)
+    _assert_same_games(default, scenario)
+    # the defaults are in effect, not a coincidence of two plain games
+    assert default.coverage == GameParams().coverage
+    assert [list(x) for x in default.neighbours] == [
+        list(x) for x in neighbourhoods(hop_counts, GameParams().hop_limit)]
+    assert 4 not in default.neighbours[0]
+    if "braking" in GameParams().settle:
+        assert not np.allclose(np.array(default.eval_positions), np.array(default.candidates))
+    rng = np.random.default_rng(0)
+    q = [softmax_feasible(rng.normal(0, 1, default.n_actions), f) for f in default.feasible]
+    for i in range(n):
+        np.testing.assert_array_equal(default.expected_payoffs(i, q),
+                                      scenario.expected_payoffs(i, q))
+    ref = mean_field(default)
+    via_solver = ReferenceSolver().solve(local)
+    np.testing.assert_array_equal(ref.marginals, via_solver.marginals)
+    np.testing.assert_array_equal(ref.actions, via_solver.actions)
+    assert (ref.sweeps, ref.converged) == (via_solver.sweeps, via_solver.converged)

@@ -5,7 +5,7 @@ Each kind of plug-in has a :class:`Registry`. A name resolves, in this order, to
 1. an object registered in this process with :meth:`Registry.register`;
 2. a built-in (``"coco"``, ``"analytic"``, ``"fast"``, ...), imported only when asked for;
 3. a Python entry point of the registry's group (``cocogames.controllers``,
-   ``cocogames.backends``, ``cocogames.game.reference``), so an installed package adds its own;
+   ``cocogames.backends``, ``cocogames.solvers``), so an installed package adds its own;
 4. ``package.module:Class`` (or ``package.module:function``), imported directly; the current
    folder is searched too, as for ``python -m``.
 

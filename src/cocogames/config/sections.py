@@ -208,7 +208,7 @@ class GameParams:
     as tied when the executed action is chosen, and ties go to the action that brings the UAV
     closest to rest (0 breaks exact ties only);
     tol, max_sweeps: mean-field stopping rule (max |ΔQ| per sweep; sweep cap);
-    solver: the stage solver, a name of the solver registry (``cocogames.game.reference`` entry
+    solver: the stage solver, a name of the solver registry (``cocogames.solvers`` entry
     points) or ``package.module:Class``: "fast" (:mod:`cocogames.game.fast`, locality and
     compiled kernels) or "reference" (:mod:`cocogames.game.reference`, the plain
     transcription); both give the same marginals (to 1e-9) and actions;
