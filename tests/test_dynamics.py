@@ -40,7 +40,7 @@ def test_speed_limit_holds_at_every_step():
         pos = rng.normal(0, 10, (6, 3))
         vel = np.column_stack([rng.uniform(-5, 5, (6, 2)), np.zeros(6)])
         acc = rng.uniform(-3, 3, (6, 2))
-        _, _, history = integrate_acceleration(pos, vel, acc, 1.0, 0.1, 5.0)
+        _, _, history = integrate_acceleration(pos, vel, acc, 1.0, 0.1, 5.0, record=True)
         assert max(np.abs(h[:, :2]).max() for h in history) <= 5.0 + 1e-12
 
 

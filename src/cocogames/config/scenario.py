@@ -19,7 +19,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .schema import ConfigError, check, from_dict, suggest, to_dict
+from .schema import ConfigError, check, check_fields, from_dict, suggest, to_dict
 from .sections import (
     AdaptiveParams,
     ChannelParams,
@@ -34,7 +34,7 @@ from .sections import (
 )
 
 __all__ = ["Preset", "PRESETS", "PRESET_FIELDS", "SCALE_SPACING", "Scenario", "load_scenario",
-           "scale_scenario", "scenario_to_toml"]
+           "read_scenario_file", "merge_tables", "scale_scenario", "scenario_to_toml"]
 
 #: the ``scale`` preset's UAV start-grid pitch (m), also the side of the ROI area per UAV
 SCALE_SPACING = 50.0
@@ -117,6 +117,7 @@ class Scenario:
     ns3: Ns3Params = field(default_factory=Ns3Params)
 
     def __post_init__(self):
+        check_fields(self, "scenario")
         choice(self.preset, tuple(PRESETS), "scenario.preset")
         preset = PRESETS[self.preset]
         if self.duration is None:
@@ -128,6 +129,7 @@ class Scenario:
               f"must be a whole number >= 0, got {self.seed}")
         check(self.stage_period > 0, "scenario.stage_period", "must be > 0 s")
         check(0 < self.dt <= self.stage_period, "scenario.dt", "must be in (0, stage_period]")
+        _check_dt_divides_stage(self.dt, self.stage_period)
         for key in ("controller", "backend"):
             value = getattr(self, key)
             check(isinstance(value, str) and value.strip() != "", f"scenario.{key}",
@@ -141,6 +143,7 @@ class Scenario:
                if getattr(self.ues, k) is None}
         if ues:
             object.__setattr__(self, "ues", dataclasses.replace(self.ues, **ues))
+        _check_roi_not_singular(self)
 
     @property
     def n_stages(self) -> int:
@@ -172,6 +175,7 @@ class Scenario:
         where = f" in {source}" if source else ""
         sections = {f.name for f in dataclasses.fields(cls)
                     if f.default_factory is not dataclasses.MISSING}
+        top = {f.name for f in dataclasses.fields(cls)} - sections
         flat = {}
         for key, value in data.items():
             if key == "scenario":
@@ -179,7 +183,13 @@ class Scenario:
                     raise ConfigError(f"[scenario] must be a table{where}")
                 flat.update(value)
             elif key in sections:
+                if not isinstance(value, dict):
+                    raise ConfigError(f"{key} must be a table ([{key}] followed by its keys), "
+                                      f"got {value!r}{where}")
                 flat[key] = value
+            elif key in top:
+                raise ConfigError(f"{key!r} at the top level{where}: put it under [scenario] "
+                                  f"([scenario] then {key} = ...)")
             else:
                 raise ConfigError(f"unknown section or key {key!r}{where}"
                                   f"{suggest(key, sections | {'scenario'})}")
@@ -192,6 +202,39 @@ class Scenario:
         return {"scenario": top, **d}
 
 
+def _check_dt_divides_stage(dt: float, stage_period: float) -> None:
+    """Refuse an integration step that does not cut a stage into whole steps: the UAVs and the
+    UEs integrate ``stage_period / dt`` steps per stage, and a remainder would be lost (or
+    added) every stage."""
+    ratio = stage_period / dt
+    steps = round(ratio)
+    if steps >= 1 and abs(ratio - steps) <= 1e-9 * max(1.0, ratio):
+        return
+    lo, hi = math.floor(ratio), math.ceil(ratio)
+    near = ", ".join(f"{stage_period / k:.6g}" for k in sorted({hi, lo}) if k >= 1)
+    raise ConfigError(f"scenario.dt: must divide the stage ({stage_period:g} s) into whole "
+                      f"steps, got {dt:g} s ({ratio:.4g} steps); the nearest that do: {near}")
+
+
+def _check_roi_not_singular(sc: Scenario) -> None:
+    """With ``roi.sigma_min = 0`` the ROI's covariance is the UEs' own: refuse the cases where
+    it is singular from the start (one UE, or no spread on an axis) or becomes so (UEs walking
+    onto one goal point)."""
+    if sc.roi.sigma_min > 0:
+        return
+    u = sc.ues
+    why = None
+    if u.n_ues < 2:
+        why = f"ues.n_ues = {u.n_ues}"
+    elif min(u.spread) == 0:
+        why = f"ues.spread = {list(u.spread)}"
+    elif u.motion == "goal_walk" and u.goal_spread == 0:
+        why = "ues.goal_spread = 0 with goal_walk"
+    if why:
+        raise ConfigError(f"roi.sigma_min: 0 with {why} makes the ROI's covariance singular "
+                          f"(the UEs stand on a point or a line); give roi.sigma_min > 0")
+
+
 def scale_scenario(n_uavs: int, **changes) -> Scenario:
     """``Scenario(preset="scale")`` for ``n_uavs`` UAVs (see :class:`Preset`); ``changes`` go to
     :meth:`Scenario.replace` (e.g. ``seed=3``)."""
@@ -199,17 +242,49 @@ def scale_scenario(n_uavs: int, **changes) -> Scenario:
     return base.replace(**changes) if changes else base
 
 
-def load_scenario(path) -> Scenario:
-    """Read a scenario TOML file; errors name the file and the offending key."""
+def read_scenario_file(path) -> dict:
+    """The tables of a scenario TOML file as they are written (nothing resolved); errors name
+    the file: unreadable, not UTF-8, not TOML."""
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as exc:
         raise ConfigError(f"cannot read scenario file {path}: {exc.strerror}") from None
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise ConfigError(f"{path} is UTF-16 text; save it as UTF-8 (TOML files are UTF-8)")
     try:
-        data = tomllib.loads(text)
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
+                          f"{exc.start}); save it as UTF-8 (TOML files are UTF-8)") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+
+
+def merge_tables(data: dict, overrides: dict) -> dict:
+    """``data`` (file layout) with ``overrides`` (same layout) laid over it, table by table."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in data.items()}
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key].update(value)
+        else:
+            out[key] = dict(value) if isinstance(value, dict) else value
+    return out
+
+
+def load_scenario(path, overrides: dict | None = None) -> Scenario:
+    """Read a scenario TOML file; errors name the file and the offending key.
+
+    ``overrides`` (the file layout: ``{"scenario": {"preset": "moving"}, "swarm": {...}}``)
+    are laid over the file's tables before anything is resolved, so the precedence is:
+    ``overrides`` > the file > the preset's defaults. A preset named in ``overrides`` fills
+    only the fields neither the file nor ``overrides`` sets.
+    """
+    data = read_scenario_file(path)
+    if overrides:
+        data = merge_tables(data, overrides)
     return Scenario.from_dict(data, source=str(path))
 
 

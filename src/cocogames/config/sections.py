@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .schema import ConfigError, check, suggest
+from .schema import ConfigError, check, check_fields, suggest
 
 __all__ = [
     "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "UE_MOTIONS",
@@ -69,6 +69,7 @@ class ChannelParams:
     fading: bool = True
 
     def __post_init__(self) -> None:
+        check_fields(self, "channel")
         for name in ("tx_power_dbm", "ref_loss_db", "exponent", "ref_distance_m",
                      "fading_var_db2", "sensitivity_dbm"):
             value = getattr(self, name)
@@ -113,6 +114,7 @@ class RoiParams:
     sigma_min: float = 10.0
 
     def __post_init__(self) -> None:
+        check_fields(self, "roi")
         check(_finite(self.cell_size) and self.cell_size > 0, "roi.cell_size",
               f"must be > 0 m, got {self.cell_size}")
         check(_finite(self.level) and 0.0 < self.level < 1.0, "roi.level",
@@ -139,6 +141,7 @@ class SwarmParams:
     accel_step: float = 1.0
 
     def __post_init__(self):
+        check_fields(self, "swarm")
         check(self.n_uavs >= 1, "swarm.n_uavs", f"need at least one UAV, got {self.n_uavs}")
         check(self.altitude >= 0, "swarm.altitude", f"must be >= 0 m, got {self.altitude}")
         check(self.spacing is None or self.spacing > 0, "swarm.spacing", f"must be > 0 m, got {self.spacing}")
@@ -177,14 +180,18 @@ class UeParams:
     radius: float = 1.0
 
     def __post_init__(self):
+        check_fields(self, "ues")
         check(self.n_ues is None or self.n_ues >= 1, "ues.n_ues",
               f"need at least one UE, got {self.n_ues}")
         check(self.spread is None or all(s >= 0 for s in self.spread), "ues.spread",
               "must be >= 0 m")
         if self.motion is not None:
             choice(self.motion, UE_MOTIONS, "ues.motion")
+        check(self.height >= 0, "ues.height", f"must be >= 0 m, got {self.height}")
         check(self.speed >= 0, "ues.speed", f"must be >= 0 m/s, got {self.speed}")
         check(self.hold >= 0, "ues.hold", f"must be >= 0 s, got {self.hold}")
+        check(self.goal_distance >= 0, "ues.goal_distance",
+              f"must be >= 0 m, got {self.goal_distance}")
         check(self.goal_spread >= 0, "ues.goal_spread", "must be >= 0 m")
         check(self.radius > 0, "ues.radius", "must be > 0 m")
         choice(self.avoidance, AVOIDANCE, "ues.avoidance")
@@ -229,6 +236,7 @@ class GameParams:
     threads: int = 0
 
     def __post_init__(self):
+        check_fields(self, "game")
         check(self.hop_limit >= 1, "game.hop_limit", f"must be >= 1, got {self.hop_limit}")
         check(self.alpha_a >= 0, "game.alpha_a", "must be >= 0")
         check(self.alpha_b >= 0, "game.alpha_b", "must be >= 0")
@@ -257,6 +265,7 @@ class NetworkParams:
     link_hold: float = 6.0
 
     def __post_init__(self):
+        check_fields(self, "network")
         check(self.link_hold >= 0, "network.link_hold", f"must be >= 0 s, got {self.link_hold}")
 
 
@@ -267,6 +276,7 @@ class DiskParams:
     radius: float = 60.0
 
     def __post_init__(self):
+        check_fields(self, "disk")
         check(self.radius > 0, "disk.radius", f"must be > 0 m, got {self.radius}")
 
 
@@ -308,6 +318,7 @@ class AdaptiveParams:
     consensus: bool = True
 
     def __post_init__(self):
+        check_fields(self, "adaptive")
         check(self.gain > 0, "adaptive.gain", f"must be > 0 1/s, got {self.gain}")
         check(self.adapt_gain > 0, "adaptive.adapt_gain", f"must be > 0 1/m⁴, got {self.adapt_gain}")
         check(self.gamma >= 0, "adaptive.gamma", f"must be >= 0 m⁴/s², got {self.gamma}")
@@ -347,6 +358,7 @@ class Ns3Params:
     motion: str = "glide"
 
     def __post_init__(self):
+        check_fields(self, "ns3")
         check(math.isfinite(self.hello_interval) and self.hello_interval > 0,
               "ns3.hello_interval", f"must be > 0 s, got {self.hello_interval}")
         check(math.isfinite(self.tc_interval) and self.tc_interval > 0,

@@ -88,7 +88,8 @@ def braking_point(pos: np.ndarray, vel: np.ndarray, a_brake: float) -> np.ndarra
 
 
 def integrate_acceleration(pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, tau: float,
-                           dt: float, v_max: float) -> tuple[np.ndarray, np.ndarray, list]:
+                           dt: float, v_max: float, record: bool = False
+                           ) -> tuple[np.ndarray, np.ndarray, list]:
     """Integrate a zero-order-held acceleration over one stage with step ``dt``.
 
     Semi-implicit Euler; velocity is clipped to ``v_max`` per axis after every step.
@@ -96,11 +97,13 @@ def integrate_acceleration(pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, 
     Parameters
     ----------
     pos, vel : ``[n, 3]``; accel : ``[n, 2]``
+    record : keep every intermediate velocity (for invariant checks; memory grows with
+        ``tau / dt``, so the simulator does not)
 
     Returns
     -------
     pos, vel after the stage (``[n, 3]`` each), and the list of intermediate velocities
-    (one ``[n, 3]`` per step), for invariant checks.
+    (one ``[n, 3]`` per step; empty unless ``record``).
     """
     steps = max(1, int(round(tau / dt)))
     h = tau / steps
@@ -112,7 +115,8 @@ def integrate_acceleration(pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, 
         v_new = np.clip(v[:, :2] + a * h, -v_max, v_max)
         p[:, :2] += 0.5 * (v[:, :2] + v_new) * h
         v[:, :2] = v_new
-        history.append(v.copy())
+        if record:
+            history.append(v.copy())
     return p, v, history
 
 

@@ -50,7 +50,12 @@ class StaticUes(UeMotion):
 
 
 class GoalWalk(UeMotion):
-    """UEs that hold for ``ues.hold`` s, then walk to their goals at ``ues.speed``."""
+    """UEs that hold for ``ues.hold`` s, then walk to their goals at ``ues.speed``.
+
+    A stage of ``duration`` s is integrated in whole steps of ``h = duration / round(duration /
+    dt)`` (``dt`` itself when it divides the stage, as the scenario requires), so the UEs walk
+    exactly ``speed * duration`` per stage whatever ``dt`` is.
+    """
 
     def __init__(self, scenario):
         super().__init__(scenario)
@@ -66,22 +71,24 @@ class GoalWalk(UeMotion):
             sim.add_agent((float(x), float(y)))
         return sim
 
-    def _preferred_velocity(self) -> np.ndarray:
+    def _preferred_velocity(self, h: float) -> np.ndarray:
         delta = self.goals - self.pos[:, :2]
         dist = np.linalg.norm(delta, axis=1, keepdims=True)
         speed = self.scenario.ues.speed
         step = np.where(dist > 1e-9, delta / np.maximum(dist, 1e-12), 0.0)
-        return step * np.minimum(speed, dist / self.scenario.dt)
+        return step * np.minimum(speed, dist / h)
 
     def advance(self, t: float, duration: float) -> None:
-        dt = self.scenario.dt
-        steps = max(1, int(round(duration / dt)))
+        steps = max(1, int(round(duration / self.scenario.dt)))
+        h = duration / steps
+        if self._sim is not None and self._sim.get_time_step() != h:
+            self._sim.set_time_step(h)
         for s in range(steps):
-            if t + s * dt < self.scenario.ues.hold - 1e-9:
+            if t + s * h < self.scenario.ues.hold - 1e-9:
                 continue
-            pref = self._preferred_velocity()
+            pref = self._preferred_velocity(h)
             if self._sim is None:
-                self.pos[:, :2] += pref * dt
+                self.pos[:, :2] += pref * h
                 continue
             for i, (vx, vy) in enumerate(pref):
                 self._sim.set_agent_pref_velocity(i, (float(vx), float(vy)))
