@@ -6,9 +6,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cocogames.config.schema import ConfigError
 from cocogames.config.sections import RoiParams
 
-__all__ = ["Roi", "RoiParams"]
+__all__ = ["Roi", "RoiParams", "MAX_GRID_CELLS"]
+
+#: the most cells the ROI's bounding box may hold (a few GB of working arrays); a larger one
+#: is refused before it is allocated
+MAX_GRID_CELLS = 20_000_000
 
 
 @dataclass(frozen=True)
@@ -59,7 +64,8 @@ class Roi:
         sample_cov = np.cov(xy, rowvar=False) if xy.shape[0] > 1 else np.zeros((2, 2))
         cov = sample_cov + sigma_min ** 2 * np.eye(2)
         if np.linalg.det(cov) <= 0:
-            raise ValueError("ROI covariance is singular: give sigma_min > 0 or more spread UEs")
+            raise ConfigError("roi.sigma_min: the ROI's covariance is singular (the UEs stand "
+                              "on a point or a line); give sigma_min > 0")
         threshold = float(-2.0 * np.log1p(-level))  # chi2 quantile with 2 dof, closed form
         return cls._discretise(mean, cov, threshold, cell_size)
 
@@ -69,6 +75,12 @@ class Roi:
         half = np.sqrt(threshold * np.diag(cov))  # bounding box of the ellipse
         lo = np.floor((mean - half) / cell_size)
         hi = np.ceil((mean + half) / cell_size)
+        n_box = float(np.prod(hi - lo + 1))
+        if not n_box <= MAX_GRID_CELLS:
+            raise ConfigError(f"roi.cell_size: the ROI ({2 * half[0]:.3g} m x {2 * half[1]:.3g} m) "
+                              f"would be a grid of {n_box:.3g} cells of {cell_size:g} m, more "
+                              f"than {MAX_GRID_CELLS:.0e}; raise cell_size or bring the UEs "
+                              "closer together")
         gx = (np.arange(lo[0], hi[0] + 1) + 0.5) * cell_size
         gy = (np.arange(lo[1], hi[1] + 1) + 0.5) * cell_size
         centres = np.stack(np.meshgrid(gx, gy, indexing="xy"), axis=-1).reshape(-1, 2)

@@ -1,6 +1,7 @@
 """A finished run (:class:`SimulationResult`) and its files: ``config.toml``,
 ``metrics.parquet``, ``trajectory.parquet``,
-``summary.json``, ``trajectory.png`` and ``rss.png``; each written atomically."""
+``summary.json``, ``trajectory.png``, ``rss.png`` and ``manifest.json``; the folder is written
+into a temporary sibling and moved into place as a whole."""
 
 from __future__ import annotations
 
@@ -12,18 +13,19 @@ import pandas as pd
 
 from cocogames.config import Scenario, load_scenario, scenario_to_toml
 from cocogames.io.files import (
-    prepare_output_dir,
     save_figure,
+    staged_output_dir,
     write_json,
     write_parquet,
     write_text,
 )
+from cocogames.io.manifest import MANIFEST, write_manifest
 from cocogames.models.roi import Roi
 
 __all__ = ["RUN_FILES", "SimulationResult", "write_run", "run_is_complete", "load_run"]
 
 RUN_FILES = ("config.toml", "metrics.parquet", "trajectory.parquet", "summary.json",
-             "trajectory.png", "rss.png")
+             "trajectory.png", "rss.png", MANIFEST)
 
 
 @dataclass
@@ -38,6 +40,8 @@ class SimulationResult:
     final_links : ``[n, n]`` bool, the last stage's one-hop links
     rois : list of Roi, one per stage
     wall_time_s : float
+    partial : bool
+        The run was stopped before its last stage (``metrics`` holds the stages done).
     """
 
     scenario: Scenario
@@ -46,6 +50,7 @@ class SimulationResult:
     final_links: np.ndarray
     rois: list = field(repr=False)
     wall_time_s: float = 0.0
+    partial: bool = False
 
     def summary(self) -> dict:
         """The headline numbers of the run (what ``summary.json`` holds)."""
@@ -73,6 +78,7 @@ class SimulationResult:
             "all_converged": bool(m["converged"].fillna(True).astype(bool).all()),
             "wall_time_s": float(self.wall_time_s),
             "final_links": np.argwhere(np.triu(self.final_links)).tolist(),
+            "partial": bool(self.partial),
         }
 
     def write(self, out_dir, force: bool = False) -> Path:
@@ -81,9 +87,12 @@ class SimulationResult:
 
 
 def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Path:
-    """Write every output of ``result`` (a :class:`SimulationResult`).
+    """Write every output of ``result`` (a :class:`SimulationResult`) into ``out_dir``.
 
-    ``summary.json`` is written last, so its presence marks a complete run.
+    The files go into a temporary sibling folder, ``manifest.json`` (checksums of the others,
+    the resolved scenario, partial or not) last, and the folder is then moved into place as a
+    whole: an existing ``out_dir`` is refused unless ``force``, and replaced as a whole if
+    it is. A failure (a full disk) leaves ``out_dir`` as it was.
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -91,17 +100,21 @@ def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Pat
 
     from cocogames.io.plots import plot_rss, plot_trajectory
 
-    out = prepare_output_dir(out_dir, force=force)
-    write_text(out / "config.toml", scenario_to_toml(result.scenario))
-    write_parquet(out / "metrics.parquet", result.metrics)
-    write_parquet(out / "trajectory.parquet", result.trajectory)
-    if figures:
-        for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss)):
-            fig = draw(result)
-            save_figure(out / name, fig)
-            plt.close(fig)
-    write_json(out / "summary.json", result.summary())
-    return out
+    with staged_output_dir(out_dir, force=force) as out:
+        write_text(out / "config.toml", scenario_to_toml(result.scenario))
+        write_parquet(out / "metrics.parquet", result.metrics)
+        write_parquet(out / "trajectory.parquet", result.trajectory)
+        if figures:
+            for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss)):
+                fig = draw(result)
+                try:
+                    save_figure(out / name, fig)
+                finally:
+                    plt.close(fig)
+        write_json(out / "summary.json", result.summary())
+        write_manifest(out, result.scenario, partial=getattr(result, "partial", False),
+                       stages_done=len(result.metrics))
+    return Path(out_dir)
 
 
 def run_is_complete(out_dir, figures: bool = True) -> bool:
@@ -131,4 +144,5 @@ def load_run(out_dir):
     ue = traj[traj["kind"] == "ue"]
     rois = [Roi.from_ue_positions(ue[ue["t"] == t][["x", "y"]].to_numpy(), r.cell_size, r.level,
                                   r.sigma_min) for t in (ue["t"].min(), ue["t"].max())]
-    return SimulationResult(scenario, metrics, traj, links, rois, summary.get("wall_time_s", 0.0))
+    return SimulationResult(scenario, metrics, traj, links, rois, summary.get("wall_time_s", 0.0),
+                            partial=bool(summary.get("partial", False)))

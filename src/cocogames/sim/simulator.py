@@ -25,6 +25,7 @@ from cocogames.world.swarm import initial_uav_state
 from cocogames.world.ues import make_ue_motion
 
 from . import metrics as M
+from .preflight import check_fits
 from .result import SimulationResult
 
 __all__ = ["Simulator", "simulate"]
@@ -42,6 +43,7 @@ class Simulator:
 
     def __init__(self, scenario: Scenario, controller: Controller | None = None,
                  backend: NetworkBackend | None = None):
+        check_fits(scenario)  # a run that cannot fit in memory is refused before it starts
         self.scenario = scenario
         self.controller = controller if controller is not None else make_controller(scenario)
         self.backend = backend if backend is not None else make_backend(scenario)

@@ -2,9 +2,10 @@
 
 Runs are grouped by experiment (:class:`Experiment`: a controller on a preset) and
 configuration (swarm size n, hop limit k); each trial is a seed. Every run is written
-atomically to ``DIR/runs/<experiment>/<config>/seed-<s>/`` in the format of ``coco run``, so
-a reproduction interrupted at any point can be resumed: complete runs are skipped, broken
-ones redone. Runs execute on a local process pool by default, or as Ray tasks (``ray=...``);
+whole to ``DIR/runs/<experiment>/<config>/seed-<s>/`` in the format of ``coco run``, with a
+manifest of its scenario and file checksums, so a reproduction interrupted at any point can be
+resumed: runs made for the same scenario with intact files are reused, every other is redone.
+Runs execute on a local process pool by default, or as Ray tasks (``ray=...``);
 plug-ins registered in this process run in either.
 
 Modules: :mod:`.plan` (figures, experiments, :class:`RunSpec`), :mod:`.execute` (running
@@ -12,8 +13,17 @@ specs), :mod:`.aggregate` (tables, summary, claims), :mod:`.report` (figures and
 :mod:`.run` (:func:`reproduce`, which strings them together).
 """
 
-from cocogames.apps.reproduce.aggregate import KEYS, evaluate_claims, load_tables, lookup, summarize
+from cocogames.apps.reproduce.aggregate import (
+    KEYS,
+    MIN_TRIALS,
+    SUMMARY_COLUMNS,
+    evaluate_claims,
+    load_tables,
+    lookup,
+    summarize,
+)
 from cocogames.apps.reproduce.execute import (
+    Interrupted,
     RunOutcome,
     execute,
     pending_runs,
@@ -32,10 +42,11 @@ from cocogames.apps.reproduce.plan import (
     plan_runs,
 )
 from cocogames.apps.reproduce.report import FIG3B_CASES, markdown_report, write_figures, write_index
-from cocogames.apps.reproduce.run import ReproductionResult, reproduce
+from cocogames.apps.reproduce.run import ReproductionResult, check_backend, reproduce
 
 __all__ = ["FIGURES", "SWARM_SIZES", "HOP_LIMITS", "FIG3B_CASES", "parse_figures",
            "Experiment", "RunSpec", "config_label", "experiments_for", "plan_runs",
-           "RunOutcome", "run_one", "pending_runs", "execute", "ray_pythonpath", "KEYS",
+           "RunOutcome", "Interrupted", "run_one", "pending_runs", "execute", "ray_pythonpath",
+           "KEYS", "MIN_TRIALS", "SUMMARY_COLUMNS", "check_backend",
            "load_tables", "lookup", "summarize", "evaluate_claims", "write_figures",
            "markdown_report", "write_index", "ReproductionResult", "reproduce"]

@@ -13,12 +13,22 @@ import numpy as np
 import pandas as pd
 
 from cocogames.apps.reproduce.plan import SWARM_SIZES, Experiment, config_label
-from cocogames.sim.result import run_is_complete
+from cocogames.io.manifest import check_run
 
-__all__ = ["KEYS", "load_tables", "summarize", "evaluate_claims", "lookup"]
+__all__ = ["KEYS", "SUMMARY_COLUMNS", "MIN_TRIALS", "load_tables", "summarize",
+           "evaluate_claims", "lookup"]
 
 #: the fields that identify one experiment x configuration
 KEYS = ["controller", "preset", "n_uavs", "hop_limit"]
+
+#: below this many trials per configuration a claim gets no verdict ("too few trials")
+MIN_TRIALS = 10
+
+#: the columns of ``summary.csv``, in order (also when no run was needed)
+SUMMARY_COLUMNS = ["experiment", "config", *KEYS, "trials", "final_rss_mean_dbm",
+                   "final_rss_std_db", "initial_rss_mean_dbm", "final_payoff_mean",
+                   "final_payoff_std", "mean_payoff_mean", "speed_last_5s_mean",
+                   "stage_time_median_s", "final_connected_fraction_mean"]
 
 _METRIC_COLUMNS = ["t", "avg_ue_rss_dbm", "mean_payoff", "stage_time_s", "coverage_time_s",
                    "mean_field_time_s"]
@@ -31,7 +41,9 @@ def _fields(spec) -> dict:
 
 
 def load_tables(specs, root) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """``(runs, ts)`` of the specs whose folders under ``root`` hold a complete run.
+    """``(runs, ts)`` of the specs whose folders under ``root`` hold a run made for the spec's
+    scenario whose files match their checksums (:func:`cocogames.io.manifest.check_run`);
+    others (another duration, another backend, partial, corrupted) are left out.
 
     ``runs``: one row per run, the spec's fields (``experiment``, ``config``, :data:`KEYS`,
     ``seed``) and the scalar entries of its ``summary.json``; ``ts``: one row per stage of
@@ -40,7 +52,7 @@ def load_tables(specs, root) -> tuple[pd.DataFrame, pd.DataFrame]:
     rows, series = [], []
     for spec in specs:
         path = spec.path(root)
-        if not run_is_complete(path):
+        if not path.is_dir() or check_run(path, spec.scenario) is not None:
             continue
         summary = json.loads((path / "summary.json").read_text())
         fields = _fields(spec)
@@ -58,7 +70,7 @@ def summarize(runs: pd.DataFrame) -> pd.DataFrame:
     """One row per experiment x configuration (grouped by :data:`KEYS`): mean and std over
     trials, with the ``experiment`` and ``config`` labels first."""
     if runs.empty:
-        return pd.DataFrame()
+        return pd.DataFrame(columns=SUMMARY_COLUMNS)
     g = runs.groupby(KEYS, sort=True)
     out = g.agg(trials=("seed", "count"),
                 final_rss_mean_dbm=("final_avg_ue_rss_dbm", "mean"),
@@ -75,7 +87,7 @@ def summarize(runs: pd.DataFrame) -> pd.DataFrame:
                                                                     out["hop_limit"])])
     out.insert(0, "experiment", [Experiment(c, p).name for c, p in zip(out["controller"],
                                                                          out["preset"])])
-    return out
+    return out[SUMMARY_COLUMNS]
 
 
 def lookup(summary: pd.DataFrame, experiment: Experiment, n_uavs: int, hop_limit: int):
@@ -88,8 +100,20 @@ def lookup(summary: pd.DataFrame, experiment: Experiment, n_uavs: int, hop_limit
     return hit.iloc[0] if len(hit) else None
 
 
-def evaluate_claims(summary: pd.DataFrame, runs: pd.DataFrame, ts: pd.DataFrame) -> list[dict]:
-    """The paper's claims of SPEC §10, each with a verdict and the numbers behind it."""
+def evaluate_claims(summary: pd.DataFrame, runs: pd.DataFrame, ts: pd.DataFrame,
+                    min_trials: int = MIN_TRIALS) -> list[dict]:
+    """The paper's claims of SPEC §10, each with a verdict and the numbers behind it. With
+    fewer than ``min_trials`` trials in a configuration the evidence is shown but the verdict
+    is "too few trials"."""
+    claims = _claims(summary, runs, ts)
+    fewest = int(summary["trials"].min()) if len(summary) else 0
+    if fewest < min_trials:
+        for c in claims:
+            c["verdict"] = f"too few trials ({fewest} per configuration; need {min_trials})"
+    return claims
+
+
+def _claims(summary: pd.DataFrame, runs: pd.DataFrame, ts: pd.DataFrame) -> list[dict]:
     claims = []
 
     def get(controller, preset, n, k, col):

@@ -1,8 +1,16 @@
 """Running a reproduction's specs: one at a time, on a local process pool, or as Ray tasks.
 
-Every run is written atomically to its folder (:meth:`RunSpec.path`): first to a hidden
-temporary folder beside it, then renamed, so a reproduction interrupted at any point can be
-resumed: complete runs are skipped, broken ones redone (:func:`pending_runs`).
+Every run is written whole to its folder (:meth:`RunSpec.path`): into a hidden temporary
+sibling, then moved into place (:func:`cocogames.sim.result.write_run`), with a
+``manifest.json`` of its scenario, version and file checksums. A reproduction interrupted at
+any point can therefore be resumed: a run is reused only if its manifest matches the spec's
+scenario and its files their checksums (:func:`pending_runs`); every other is redone, and
+why is recorded.
+
+At most one run per worker is in flight, so stopping (a :class:`StopRequest`'s first
+request) schedules nothing more and lets the running ones finish; a second request (or a
+``KeyboardInterrupt``) cancels them at once. Either way :class:`Interrupted` is raised with
+the outcomes of every finished run.
 
 Plug-ins registered in this process (``cocogames.controllers.register(...)`` and the like)
 travel with every task as :func:`cocogames.config.plugins.snapshot` bytes and are restored in
@@ -14,36 +22,70 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import sys
 import time
-import traceback
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
+from concurrent.futures import wait as wait_futures
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from cocogames.apps.reproduce.plan import RunSpec
-from cocogames.config import plugins
+from cocogames.config import ConfigError, plugins
 from cocogames.config.plugins import PluginUnavailable
-from cocogames.sim.result import run_is_complete, write_run
+from cocogames.io.files import OutputError, stale_siblings
+from cocogames.io.manifest import check_run
+from cocogames.sim.result import RUN_FILES, write_run
 
-__all__ = ["RunOutcome", "run_one", "pending_runs", "execute", "ray_pythonpath"]
+__all__ = ["RunOutcome", "Interrupted", "run_one", "pending_runs", "execute",
+           "ray_pythonpath", "REQUIRED_FILES"]
+
+#: the files a reproduction's run must hold (and its manifest list) to be reused
+REQUIRED_FILES = tuple(n for n in RUN_FILES if n != "manifest.json")
+
+#: how often (s) the scheduler looks at a stop request while runs are in flight
+_POLL_S = 0.2
 
 
 @dataclass(frozen=True)
 class RunOutcome:
     """What became of one spec: ``ok`` (written, or already complete when ``skipped``), or
-    the failure's one-line ``error``."""
+    the failure's one-line ``error``; ``redone`` says why an earlier run in the folder was not
+    reused ("" if there was none)."""
 
     spec: RunSpec
     ok: bool
     skipped: bool = False
     error: str = ""
     wall_time_s: float = 0.0
+    redone: str = ""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A reproduction stopped by the user before every spec ran.
+
+    ``outcomes``: those of every run finished (or skipped) before the stop; ``cancelled``:
+    runs stopped while running (their partial output is discarded); ``remaining``: the specs
+    that did not run and that a resume will run.
+    """
+
+    def __init__(self, outcomes, cancelled: int, remaining: int):
+        super().__init__(f"interrupted: {len(outcomes)} runs finished, {cancelled} cancelled, "
+                         f"{remaining} not run")
+        self.outcomes = list(outcomes)
+        self.cancelled = cancelled
+        self.remaining = remaining
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, (ConfigError, OutputError)):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}".splitlines()[0] if str(exc) else type(exc).__name__
 
 
 def run_one(spec: RunSpec, root: str, plugin_data: bytes | None = None) -> RunOutcome:
-    """Simulate one spec and write it atomically (temporary folder, then rename).
+    """Simulate one spec and write it whole (temporary folder, manifest, then rename).
 
     ``plugin_data`` (from :func:`cocogames.config.plugins.snapshot`) is restored first, so
     the parent's registered plug-ins resolve in a worker process. A failure is returned as an
@@ -51,43 +93,42 @@ def run_one(spec: RunSpec, root: str, plugin_data: bytes | None = None) -> RunOu
     """
     from cocogames.sim import simulator  # looked up per call, so a patched simulate is used
     final = spec.path(root)
-    tmp = final.parent / f".{final.name}.tmp-{os.getpid()}"
     start = time.perf_counter()
     try:
         plugins.restore(plugin_data)
         result = simulator.simulate(spec.scenario)
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        write_run(result, tmp)
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
+        write_run(result, final, force=True)
         return RunOutcome(spec, ok=True, wall_time_s=time.perf_counter() - start)
     except Exception as exc:  # a failed run is reported, and does not stop the others
-        shutil.rmtree(tmp, ignore_errors=True)
-        detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return RunOutcome(spec, ok=False, error=detail, wall_time_s=time.perf_counter() - start)
+        return RunOutcome(spec, ok=False, error=_one_line(exc),
+                          wall_time_s=time.perf_counter() - start)
 
 
-def pending_runs(specs, root, resume: bool) -> tuple[list[RunSpec], list[RunOutcome]]:
-    """``(to run, skipped outcomes)``: with ``resume`` a spec whose folder holds a complete
-    run is skipped; every other is to run. Temporary folders left by interrupted runs are
-    removed."""
+def pending_runs(specs, root, resume: bool, reasons: dict | None = None
+                 ) -> tuple[list[RunSpec], list[RunOutcome]]:
+    """``(to run, skipped outcomes)``: with ``resume`` a spec whose folder holds a run that
+    passes :func:`cocogames.io.manifest.check_run` for the spec's scenario is skipped; every
+    other is to run, and ``reasons`` (if given) gets ``spec -> why`` for each folder that held
+    something not reused. Temporary folders left by interrupted writers are removed (the
+    caller holds the reproduction's lock)."""
     todo, skipped = [], []
     for spec in specs:
         path = spec.path(root)
-        for stale in path.parent.glob(f".{path.name}.tmp-*"):
+        for stale in stale_siblings(path):
             shutil.rmtree(stale, ignore_errors=True)  # left by an interrupted run
-        if resume and run_is_complete(path):
+        why = check_run(path, spec.scenario, REQUIRED_FILES) if path.exists() else "missing"
+        if resume and why is None:
             skipped.append(RunOutcome(spec, ok=True, skipped=True))
-        else:
-            todo.append(spec)
+            continue
+        todo.append(spec)
+        if reasons is not None and path.exists():
+            reasons[spec] = why or "replaced (not resuming)"
     return todo, skipped
 
 
 def execute(specs, root, workers: int | None = None, ray: str | bool | None = None,
             resume: bool = False, progress: Callable[[RunOutcome], None] | None = None,
-            mp_context=None) -> list[RunOutcome]:
+            mp_context=None, stop=None) -> list[RunOutcome]:
     """Run every spec not already complete (with ``resume``); returns one outcome per spec,
     the skipped ones first.
 
@@ -99,40 +140,100 @@ def execute(specs, root, workers: int | None = None, ray: str | bool | None = No
         address string for a running Ray cluster
     progress : called with each finished (or skipped) run's outcome
     mp_context : a :mod:`multiprocessing` context for the pool (default: the platform's)
+    stop : a :class:`~cocogames.apps.signals.StopRequest` (or anything with ``requested``
+        and ``cancelled``): once requested no new run starts; cancelled stops the running
+        ones. Then, or on ``KeyboardInterrupt``, :class:`Interrupted` is raised.
     """
-    todo, outcomes = pending_runs(specs, root, resume)
+    reasons: dict = {}
+    todo, outcomes = pending_runs(specs, root, resume, reasons)
     for o in outcomes:
         if progress:
             progress(o)
     if not todo:
         return outcomes
     root = str(Path(root).resolve())  # workers may run in another folder
-    if ray is not None and ray is not False:
-        results = _execute_ray(todo, root, ray, workers, progress)
-    else:
-        results = _execute_pool(todo, root, workers, progress, mp_context)
+
+    def finished(o):
+        o = replace(o, redone=reasons.get(o.spec, "")) if o.spec in reasons else o
+        if progress:
+            progress(o)
+        return o
+
+    try:
+        if ray is not None and ray is not False:
+            results = _execute_ray(todo, root, ray, workers, finished, stop)
+        else:
+            results = _execute_pool(todo, root, workers, finished, mp_context, stop)
+    except Interrupted as exc:
+        raise Interrupted(outcomes + exc.outcomes, exc.cancelled, exc.remaining) from None
     return outcomes + results
 
 
-def _execute_pool(todo, root, workers, progress, mp_context):
+def _stopping(stop) -> bool:
+    return stop is not None and stop.requested
+
+
+def _worker_init() -> None:
+    """A pool worker leaves Ctrl-C (sent by the terminal to the whole process group) to the
+    parent, which decides what stops; SIGTERM keeps its default."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _execute_pool(todo, root, workers, finished, mp_context, stop):
     workers = workers or os.cpu_count() or 1
     out = []
     if workers == 1:  # in this process: the registrations are already here
-        for spec in todo:
-            o = run_one(spec, root)
-            out.append(o)
-            if progress:
-                progress(o)
+        for i, spec in enumerate(todo):
+            if _stopping(stop):
+                raise Interrupted(out, 0, len(todo) - i)
+            try:
+                o = run_one(spec, root)
+            except KeyboardInterrupt:  # the second request: stop at once
+                raise Interrupted(out, 1, len(todo) - i - 1) from None
+            out.append(finished(o))
         return out
     data = plugins.snapshot()
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp_context) as pool:
-        futures = [pool.submit(run_one, spec, root, data) for spec in todo]
-        for f in as_completed(futures):
-            o = f.result()
-            out.append(o)
-            if progress:
-                progress(o)
+    queue = list(reversed(todo))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp_context,
+                               initializer=_worker_init)
+    running: set = set()
+    killed = False
+    try:
+        while queue or running:
+            while queue and len(running) < workers and not _stopping(stop):
+                running.add(pool.submit(run_one, queue.pop(), root, data))
+            if _stopping(stop) and stop.cancelled:
+                raise KeyboardInterrupt
+            if not running:  # stopped with runs left in the queue
+                break
+            done, running = wait_futures(running, timeout=_POLL_S,
+                                         return_when=FIRST_COMPLETED)
+            for f in done:
+                out.append(finished(f.result()))
+    except KeyboardInterrupt:
+        killed = True
+        _kill_workers(pool)
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise Interrupted(out, len(running), len(queue)) from None
+    finally:
+        if not killed:  # done, stopped, or an exception in progress(): runs in flight end
+            pool.shutdown(wait=True, cancel_futures=True)
+    if queue:
+        raise Interrupted(out, 0, len(queue))
     return out
+
+
+def _kill_workers(pool) -> None:
+    """Stop a process pool's workers now (a run cut short leaves only its temporary folder,
+    which the next resume removes)."""
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        try:
+            proc.terminate()
+        except Exception:  # already gone
+            pass
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        proc.join(timeout=5)
 
 
 def ray_pythonpath() -> str:
@@ -146,7 +247,7 @@ def ray_pythonpath() -> str:
     return os.pathsep.join(entries)
 
 
-def _execute_ray(todo, root, address, workers, progress):
+def _execute_ray(todo, root, address, workers, finished, stop):
     try:
         import ray
     except ImportError as exc:
@@ -159,18 +260,33 @@ def _execute_ray(todo, root, address, workers, progress):
             ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False,
                      log_to_driver=False,
                      runtime_env={"env_vars": {"PYTHONPATH": ray_pythonpath()}})
+    out = []
+    queue = list(reversed(todo))
+    running: list = []
     try:
+        slots = max(1, int(workers or ray.cluster_resources().get("CPU", 1)))
         data = ray.put(plugins.snapshot())
         task = ray.remote(run_one)
-        pending = [task.remote(spec, root, data) for spec in todo]
-        out = []
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            o = ray.get(done[0])
-            out.append(o)
-            if progress:
-                progress(o)
+        while queue or running:
+            while queue and len(running) < slots and not _stopping(stop):
+                running.append(task.remote(queue.pop(), root, data))
+            if _stopping(stop) and stop.cancelled:
+                raise KeyboardInterrupt
+            if not running:
+                break
+            done, running = ray.wait(running, num_returns=1, timeout=_POLL_S)
+            for ref in done:
+                out.append(finished(ray.get(ref)))
+    except KeyboardInterrupt:
+        for ref in running:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # finished meanwhile
+                pass
+        raise Interrupted(out, len(running), len(queue)) from None
     finally:
         if started_here:
             ray.shutdown()
+    if queue:
+        raise Interrupted(out, 0, len(queue))
     return out

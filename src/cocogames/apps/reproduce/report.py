@@ -16,7 +16,7 @@ import pandas as pd
 from cocogames.apps.reproduce.aggregate import lookup
 from cocogames.apps.reproduce.plan import HOP_LIMITS, SWARM_SIZES, Experiment
 from cocogames.io.files import save_figure, write_text
-from cocogames.sim.result import run_is_complete
+from cocogames.io.manifest import check_run
 
 __all__ = ["FIG3B_CASES", "fig2a", "fig2b", "fig2b_data", "fig3a", "fig3b", "fig3b_data", "fig4",
            "fig5", "fig6", "write_figures", "markdown_report", "write_index"]
@@ -183,10 +183,11 @@ def fig4(root, specs):
     for row, preset in enumerate(("stationary", "moving")):
         for col, n in enumerate(SWARM_SIZES):
             ax = axes[row, col]
-            path = next((s.path(root) for s in specs
+            spec = next((s for s in specs
                          if s.experiment == Experiment("coco", preset) and s.n_uavs == n
                          and s.hop_limit == 3 and s.seed == 0), None)
-            if path is not None and run_is_complete(path):
+            path = spec.path(root) if spec is not None else None
+            if path is not None and path.is_dir() and check_run(path, spec.scenario) is None:
                 plot_trajectory(load_run(path), ax=ax)
             else:
                 ax.text(0.5, 0.5, "run missing", ha="center", transform=ax.transAxes)
@@ -263,8 +264,13 @@ def write_figures(root, figures, specs, ts, channel, trials, fig3b_cases=FIG3B_C
     return made
 
 
-def markdown_report(summary: pd.DataFrame, claims, wall_s: float) -> str:
-    """The README's reproduction table and claims, as Markdown."""
+def markdown_report(summary: pd.DataFrame, claims, wall_s: float, figures=None) -> str:
+    """The README's reproduction table and claims, as Markdown (or, when no run was needed,
+    a line saying so)."""
+    if summary.empty:
+        asked = ", ".join(figures) if figures else "the figures asked for"
+        return (f"No simulation runs: {asked} need none (figures 3a, 4, 5 and 6 run "
+                f"simulations; 2a, 2b and 3b do not).\n\nWall time: {wall_s:.0f} s.\n")
     lines = ["| n | scenario | CoCo (k=3) | disk | adaptive |", "|---|---|---|---|---|"]
 
     def cell(controller, preset, n):
@@ -283,13 +289,16 @@ def markdown_report(summary: pd.DataFrame, claims, wall_s: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_index(root, figure_files, summary: pd.DataFrame, claims, failures, wall_s) -> None:
-    """``index.html``: every figure, the summary table, the claims and the failed runs."""
+def write_index(root, figure_files, summary: pd.DataFrame, claims, failures, wall_s,
+                redone=()) -> None:
+    """``index.html``: every figure, the summary table, the claims, the failed runs and the
+    runs redone because their earlier output failed its checks."""
     rows = "".join(f"<tr><td>{html.escape(c['claim'])}</td><td>{html.escape(c['verdict'])}</td>"
                    f"<td>{html.escape(c['evidence'])}</td></tr>" for c in claims)
     figs = "".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
                    for f in figure_files)
     fail = "".join(f"<li>{html.escape(x)}</li>" for x in failures) or "<li>none</li>"
+    redo = "".join(f"<li>{html.escape(x)}</li>" for x in redone) or "<li>none</li>"
     table = summary.to_html(index=False, float_format=lambda v: f"{v:.3f}", border=0) \
         if not summary.empty else "<p>no runs</p>"
     page = f"""<!doctype html>
@@ -300,6 +309,7 @@ td,th{{padding:3px 8px;border-bottom:1px solid #ddd}}
 figure{{margin:1em 0}}</style></head><body>
 <h1>CoCo Games · reproduction of Section V</h1>
 <p>Wall time {wall_s:.0f} s. Failed runs:</p><ul>{fail}</ul>
+<p>Runs redone (their earlier output failed its checks):</p><ul>{redo}</ul>
 <h2>Claims</h2><table><tr><th>claim</th><th>verdict</th><th>evidence</th></tr>{rows}</table>
 <h2>Figures</h2>{figs}
 <h2>Summary (final values, mean and std over trials)</h2>{table}

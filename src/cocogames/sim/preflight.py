@@ -1,0 +1,291 @@
+"""Preflight: how much memory and time a scenario will take, estimated before anything starts.
+
+:func:`estimate` is arithmetic on the scenario (nothing is allocated, nothing drawn), so it is
+safe for any configuration, including the ones it exists to stop (``n_uavs = 1e9``, a 1 cm
+ROI grid, a 0.001 m/s² action grid, ``dt = 1e-7``). It models the terms that grow:
+
+- the history kept in memory: one trajectory row per agent per stage and every stage's ROI;
+- the per-stage arrays: the network's ``[n, n]`` matrices, each UAV's ``[A, 3]`` predictions,
+  the pairwise RSS tables ``[A, A]`` of every UAV pair within ``k`` hops, one local game's
+  ``[P, R, A]`` distances, the ROI's bounding box, the ``adaptive`` baseline's ``[n, m, m]``
+  data integrals (``m = basis_per_axis²``);
+- the time of a stage: the local games (``n`` games of ``P`` players over ``R`` cells and
+  ``A`` actions: ``P R A`` own-field terms, ``P² R A`` contested terms and ``P² A²`` pairwise
+  terms per sweep), the network and the metrics, and ``stage_period / dt`` integration steps.
+
+``P``, the players of one local game, is the number of UAVs of the start grid within ``k``
+expected link ranges (every UAV for a dense swarm), ``R`` the cells of the larger of the
+start and goal ROIs; a player contends for all ``R`` cells when the swarm stands on one spot
+and for about two UAVs' share of them when it is spread out. The constants were measured on
+the 2-core reference machine (CPU time, one thread); the estimate is meant to be right within
+a factor of about three, which is enough to tell seconds from hours. Each estimate names the
+scenario key whose value drives it most, compared with the default scenario, so a refusal can
+say what to change.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+from cocogames.config import ConfigError, Scenario
+
+__all__ = ["Estimate", "estimate", "machine_memory_bytes", "check_fits", "advice", "value_of",
+           "format_bytes", "format_seconds"]
+
+_DEFAULT = Scenario()
+
+# measured constants (s per unit of work, CPU time of one thread; see the module notes)
+_C_OWN = 1.2e-8        # per player x cell x action (own fields, locality classification)
+_C_CONTESTED = 4e-10   # per player² x cell x action (contested cells)
+_C_PAIR = 6e-10        # per player² x action² x sweep (pairwise terms of the mean field)
+_C_GAME = 1e-4         # per local game (fixed overhead)
+_EXPECTED = (5.0, 10.0)  # "expected" coverage: coverage and mean-field work multipliers
+_C_NET = 1e-9          # per n³ (shortest hop paths) ...
+_C_NET2 = 2e-7         # ... and per n² (link draws)
+_C_METRIC = 4e-9       # per UAV x neighbour x cell (the payoff metric)
+_C_ROI = 2e-7          # per cell of the ROI's bounding box
+_C_STAGE = 1e-3        # per stage (fixed overhead)
+_SPOT_M = 10.0         # m, about the reach of one UAV's candidate positions
+_C_STEP_UAV = 5e-6     # per integration step of the double integrator
+_C_STEP_UE = (5e-6, 4e-6)  # per goal_walk step: fixed, and per UE with ORCA
+_C_ADAPT = 2e-7        # per substep x (UAV x cell + UAV x basis²) of the adaptive law
+
+_ROW_BYTES = 400       # one trajectory row held in memory (a tuple of 8 Python objects)
+
+
+def format_bytes(n: float) -> str:
+    """``1536`` -> ``"1.5 KiB"``."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB", "ZiB"):
+        if abs(n) < 1024 or unit == "ZiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} YiB"  # pragma: no cover
+
+
+def format_seconds(s: float) -> str:
+    """``5400`` -> ``"1.5 h"``."""
+    if s < 1:
+        return f"{s * 1000:.0f} ms"
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.0f} min"
+    if s < 3 * 86400:
+        return f"{s / 3600:.1f} h"
+    if s < 3 * 365 * 86400:
+        return f"{s / 86400:.0f} days"
+    return f"{s / (365 * 86400):.3g} years"
+
+
+def machine_memory_bytes() -> int:
+    """This machine's physical memory (0 if unknown)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 0
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A scenario's estimated cost and what drives it.
+
+    seconds, memory_bytes : the whole run's time (one thread) and peak memory
+    stage_seconds : one stage's time; n_stages : the stages
+    time_key, memory_key : the scenario key (``section.field``) that drives each most
+    time_detail, memory_detail : what the estimate is made of, for people
+    """
+
+    seconds: float
+    stage_seconds: float
+    n_stages: int
+    memory_bytes: float
+    time_key: str
+    memory_key: str
+    time_detail: str
+    memory_detail: str
+
+    def describe_time(self) -> str:
+        return (f"about {format_seconds(self.seconds)} ({self.n_stages} stages of about "
+                f"{format_seconds(self.stage_seconds)}: {self.time_detail})")
+
+    def describe_memory(self) -> str:
+        return f"about {format_bytes(self.memory_bytes)} of memory ({self.memory_detail})"
+
+
+def _actions(sc: Scenario) -> float:
+    return (2 * round(sc.swarm.accel_max / sc.swarm.accel_step) + 1) ** 2
+
+
+def _roi_cells(sc: Scenario) -> tuple[float, float]:
+    """(cells inside, cells of the bounding box) of the larger of the start and goal ROIs."""
+    u, r = sc.ues, sc.roi
+    threshold = -2.0 * math.log1p(-r.level)
+    spreads = [tuple(u.spread)]
+    if u.motion == "goal_walk":
+        spreads.append((u.goal_spread, u.goal_spread))
+    inside = box = 1.0
+    for sx, sy in spreads:
+        vx, vy = sx ** 2 + r.sigma_min ** 2, sy ** 2 + r.sigma_min ** 2
+        area = math.pi * threshold * math.sqrt(vx * vy)
+        hx, hy = math.sqrt(threshold * vx), math.sqrt(threshold * vy)
+        inside = max(inside, area / r.cell_size ** 2)
+        box = max(box, (2 * hx / r.cell_size + 2) * (2 * hy / r.cell_size + 2))
+    return inside, box
+
+
+def _players(sc: Scenario) -> float:
+    """Members of one local game: the start grid's UAVs within k link ranges (or the disk)."""
+    n = sc.swarm.n_uavs
+    if sc.game.solve == "centralized":
+        return float(n)
+    if sc.controller == "disk":
+        reach = sc.disk.radius
+    else:
+        reach = sc.game.hop_limit * sc.channel.range_m()
+    return float(min(n, 1.0 + math.pi * (reach / sc.swarm.spacing) ** 2))
+
+
+def _blame(sc: Scenario, factors) -> str:
+    """The key whose factor grew most against the default scenario's."""
+    best, worst = "", 0.0
+    for key, value, default in factors:
+        ratio = value / default if default else value
+        if ratio > worst:
+            best, worst = key, ratio
+    return best or factors[0][0]
+
+
+def estimate(sc: Scenario) -> Estimate:
+    """Time and memory of running ``sc`` (see the module notes); arithmetic only."""
+    d = _DEFAULT
+    n, m = float(sc.swarm.n_uavs), float(sc.ues.n_ues)
+    stages = sc.n_stages
+    steps = round(sc.stage_period / sc.dt)
+    A = float(_actions(sc))
+    R, box = _roi_cells(sc)
+    game = sc.controller in ("coco", "disk")
+    adaptive = sc.controller == "adaptive"
+    P = _players(sc) if game else min(n, float(sc.game.hop_limit) * 8)
+    expected = sc.game.coverage == "expected"
+    sweeps = min(float(sc.game.max_sweeps), 3.0 + P / 50.0)
+    # cells a player contends for: all of them when the swarm stands on one spot, about two
+    # UAVs' share when it is spread over n distinct spots (the locality of the fast solver)
+    spots = min(n, max(1.0, n * (sc.swarm.spacing / _SPOT_M) ** 2))
+    R_game = min(R, 2.0 * R / spots)
+    basis = float(sc.adaptive.basis_per_axis) ** 2 if adaptive else 0.0
+    d_R, d_box = _roi_cells(d)
+    d_P = _players(d)
+    d_A = float(_actions(d))
+
+    # --- time of one stage
+    games = (1.0 if sc.game.solve == "centralized" else n) if game else 0.0
+    cov_mult, mf_mult = _EXPECTED if expected else (1.0, 1.0)
+    t_cov = games * (_C_OWN * P * R_game * A + _C_CONTESTED * P * P * R_game * A) * cov_mult
+    t_mf = games * _C_PAIR * P * P * A * A * sweeps * mf_mult
+    t_game = t_cov + t_mf + games * _C_GAME
+    t_net = _C_NET * n ** 3 + _C_NET2 * n ** 2
+    t_metric = _C_METRIC * n * min(n, P) * R + _C_ROI * box
+    t_steps = 0.0
+    if sc.controller not in ("adaptive", "lloyd"):
+        t_steps += steps * _C_STEP_UAV
+    if sc.ues.motion == "goal_walk":
+        t_steps += steps * (_C_STEP_UE[0] + (_C_STEP_UE[1] * m if sc.ues.avoidance == "orca"
+                                             else 0.0))
+    if adaptive:
+        t_steps += steps * _C_ADAPT * (n * R + n * basis * basis / 10)
+    stage = t_game + t_net + t_metric + t_steps + _C_STAGE
+    total = stages * stage
+    parts = {"game": t_game, "network": t_net, "metric": t_metric, "steps": t_steps,
+             "stages": _C_STAGE}
+    main = max(parts, key=parts.get)
+    stage_factor = ("scenario.stage_period", d.stage_period / sc.stage_period, 1.0)
+    duration_factor = ("scenario.duration", sc.duration, d.duration)
+    if main == "game":
+        time_key = _blame(sc, [("swarm.n_uavs", n * P * P, d.swarm.n_uavs * d_P * d_P),
+                               ("roi.cell_size", R, d_R), ("swarm.accel_step", A * A, d_A ** 2),
+                               duration_factor, stage_factor])
+        detail = (f"{games:.0f} local games of about {P:.0f} UAVs over {R:.3g} cells and "
+                  f"{A:.0f} actions")
+    elif main == "network":
+        time_key = _blame(sc, [("swarm.n_uavs", n ** 3, d.swarm.n_uavs ** 3), duration_factor,
+                               stage_factor])
+        detail = f"routes among {n:.0f} UAVs"
+    elif main == "metric":
+        time_key = _blame(sc, [("swarm.n_uavs", n * n, 25.0), ("roi.cell_size", box, d_box),
+                               duration_factor, stage_factor])
+        detail = f"{n:.0f} UAVs over {R:.3g} ROI cells"
+    elif main == "steps":
+        time_key = _blame(sc, [("scenario.dt", d.dt / sc.dt, 1.0),
+                               ("adaptive.basis_per_axis", basis, 25.0),
+                               duration_factor, stage_factor])
+        detail = f"{steps} integration steps of dt = {sc.dt:g} s per stage"
+    else:
+        time_key = _blame(sc, [duration_factor, stage_factor])
+        detail = f"the stage overhead; duration {sc.duration:g} s, stage {sc.stage_period:g} s"
+
+    # --- peak memory
+    history = _ROW_BYTES * (n + m) * stages + 24.0 * R * stages + 300.0 * stages
+    network = 40.0 * n * n
+    tables = 72.0 * n * A
+    pairs = 8.0 * (n * max(P - 1.0, 0.0) / 2.0) * A * A if game else 0.0
+    per_game = 16.0 * P * R * A if game else 0.0
+    roi = 80.0 * box + 32.0 * n * R
+    adapt = 8.0 * (n * basis * basis + R * basis + 2 * n * basis) if adaptive else 0.0
+    mem_parts = {"history": history, "network": network, "tables": tables + per_game,
+                 "pairs": pairs, "roi": roi, "adaptive": adapt}
+    biggest = max(mem_parts, key=mem_parts.get)
+    memory = sum(mem_parts.values()) + 200e6  # the interpreter and its libraries
+    if biggest == "history":
+        memory_key = _blame(sc, [duration_factor, stage_factor,
+                                 ("swarm.n_uavs", n, d.swarm.n_uavs),
+                                 ("ues.n_ues", m, d.ues.n_ues)])
+        mdetail = f"{stages} stages of {n + m:.0f} agents kept"
+    elif biggest == "network":
+        memory_key, mdetail = "swarm.n_uavs", f"{n:.0f} x {n:.0f} network matrices"
+    elif biggest in ("tables", "pairs"):
+        memory_key = _blame(sc, [("swarm.accel_step", A * A, d_A ** 2),
+                                 ("swarm.n_uavs", n * P, d.swarm.n_uavs * d_P),
+                                 ("roi.cell_size", R, d_R)])
+        mdetail = (f"{A:.0f} actions per UAV, local games of about {P:.0f} UAVs over "
+                   f"{R:.3g} cells")
+    elif biggest == "roi":
+        memory_key = _blame(sc, [("roi.cell_size", box, d_box), ("swarm.n_uavs", n, 5.0)])
+        mdetail = f"a ROI grid of {box:.3g} cells of {sc.roi.cell_size:g} m"
+    else:
+        memory_key = "adaptive.basis_per_axis"
+        mdetail = f"{basis:.3g} basis functions per UAV"
+    return Estimate(total, stage, stages, memory, time_key, memory_key, detail, mdetail)
+
+
+#: keys whose larger values make a run cheaper
+_RAISE = ("roi.cell_size", "swarm.accel_step", "scenario.stage_period", "scenario.dt",
+          "swarm.spacing")
+
+
+def advice(sc: Scenario, key: str) -> tuple[str, str]:
+    """``"swarm.n_uavs = 1000000000 ... lower it"`` parts for a message: the key, its value,
+    and which way to change it."""
+    return f"{key} = {value_of(sc, key)}", ("raise it" if key in _RAISE else "lower it")
+
+
+def check_fits(sc: Scenario, memory_limit: float | None = None) -> Estimate:
+    """Refuse (a :class:`~cocogames.config.ConfigError` naming the key to change) a scenario
+    whose estimated memory exceeds ``memory_limit`` (default: this machine's memory);
+    returns the estimate otherwise."""
+    est = estimate(sc)
+    limit = machine_memory_bytes() if memory_limit is None else memory_limit
+    if limit and est.memory_bytes > limit:
+        setting, change = advice(sc, est.memory_key)
+        raise ConfigError(f"{setting}: the run would need {est.describe_memory()}, more than "
+                          f"this machine's {format_bytes(limit)}; {change}")
+    return est
+
+
+def value_of(sc: Scenario, key: str):
+    """The value of ``section.field`` (or ``scenario.field``) in ``sc``."""
+    obj = sc
+    for part in key.removeprefix("scenario.").split("."):
+        obj = getattr(obj, part)
+    return obj
