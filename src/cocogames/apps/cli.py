@@ -13,15 +13,32 @@ from cocogames.config.sections import COVERAGE_MODES, SOLVE_MODES
 CONTEXT = dict(help_option_names=["-h", "--help"], max_content_width=100)
 
 
+#: what to add to "output folder X already exists", per command
+_EXISTS_HINT = {"run": "choose another --out or pass --force to replace it",
+                "reproduce": "pass --resume to continue it, or choose another --out"}
+
+
 class CocoGroup(click.Group):
-    """Turns the library's user errors into one-line messages instead of tracebacks."""
+    """Turns the library's user errors into one-line messages instead of tracebacks, and an
+    interrupt into exit status 130."""
 
     def invoke(self, ctx):
-        from cocogames.io.files import OutputExists
+        from cocogames.apps.signals import EXIT_INTERRUPTED
+        from cocogames.io.files import OutputError, OutputExists
+        from cocogames.sim.checks import ControllerError
         try:
             return super().invoke(ctx)
-        except (ConfigError, OutputExists) as exc:
+        except OutputExists as exc:
+            hint = _EXISTS_HINT.get(ctx.invoked_subcommand or "")
+            raise click.ClickException(f"{exc}; {hint}" if hint else str(exc)) from None
+        except (ConfigError, OutputError, ControllerError) as exc:
             raise click.ClickException(str(exc)) from None
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            raise click.exceptions.Exit(EXIT_INTERRUPTED) from None
+        except OSError as exc:  # the disk, the file system, a permission: one line
+            where = f": {exc.filename}" if exc.filename else ""
+            raise click.ClickException(f"{exc.strerror or exc}{where}") from None
 
 
 def _plugin_help(registry, default: str) -> str:
@@ -63,32 +80,38 @@ def main():
 
     Start with `coco run`, which flies the default scenario and writes its results.
     """
+    import signal
+    if hasattr(signal, "SIGXFSZ"):  # a file-size limit: an OSError to report, not a kill
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
 
 
 def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit, coverage,
                            solve, controller, backend):
+    """The scenario of ``coco run``: command line > file > preset defaults, everywhere. The
+    options are laid over the file's own tables before anything is resolved, so a preset
+    (from the file or ``--preset``) fills only what neither sets."""
     from cocogames.config import Scenario, load_scenario
-    scenario = load_scenario(config) if config else Scenario()
-    if preset is not None:  # the new preset's own duration, UEs and start grid, unless given
-        scenario = scenario.with_preset(preset)
-        if uavs is not None and scenario.preset == "scale":
-            scenario = scenario.replace(swarm__n_uavs=uavs).with_preset("scale")
-    changes = {}
-    for key, value in (("duration", duration), ("seed", seed), ("controller", controller),
-                       ("backend", backend), ("swarm__n_uavs", uavs), ("ues__n_ues", ues),
-                       ("game__hop_limit", hop_limit), ("game__coverage", coverage),
-                       ("game__solve", solve)):
+    overrides: dict = {}
+    for key, value in (("preset", preset), ("duration", duration), ("seed", seed),
+                       ("controller", controller), ("backend", backend),
+                       ("swarm.n_uavs", uavs), ("ues.n_ues", ues),
+                       ("game.hop_limit", hop_limit), ("game.coverage", coverage),
+                       ("game.solve", solve)):
         if value is not None:
-            changes[key] = value
-    return scenario.replace(**changes) if changes else scenario
+            section, _, name = key.rpartition(".")
+            overrides.setdefault(section or "scenario", {})[name] = value
+    if config:
+        return load_scenario(config, overrides)
+    return Scenario.from_dict(overrides)
 
 
-@main.command(context_settings=CONTEXT)
+@main.command(context_settings=CONTEXT, short_help="Fly one scenario and write its results.")
 @click.argument("config", required=False, type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--preset", type=click.Choice(list(PRESETS)),
               help="Scenario preset: UEs standing still (40 s) or walking to goals (80 s); "
-                   "scale: UEs, ROI and start grid grow with --uavs (20 s). Sets the "
-                   "preset's duration, UEs and start grid unless given.")
+                   "scale: UEs, ROI and start grid grow with --uavs (20 s). It fills the "
+                   "duration, UEs and start grid that neither the file nor another option "
+                   "sets.")
 @click.option("--uavs", type=click.IntRange(min=1), help="Number of UAVs.  [default: 5]")
 @click.option("--ues", type=click.IntRange(min=1), help="Number of UEs.  [default: 5]")
 @click.option("--duration", type=click.FloatRange(min=0, min_open=True),
@@ -106,61 +129,166 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
               help="Network model.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               help="Output folder.  [default: runs/<timestamp>]")
-@click.option("--force", is_flag=True, help="Overwrite the output folder if it exists.")
+@click.option("--force", is_flag=True,
+              help="Replace the output folder, as a whole, if it exists.")
+@click.option("--yes", "-y", is_flag=True,
+              help="Run even if the preflight estimate says it will take over an hour or "
+                   "half the memory.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar or table.")
 def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
-        backend, out, force, quiet):
+        backend, out, force, yes, quiet):
     """Fly one scenario and write its results.
 
     With no arguments: the stationary scenario, 5 UAVs, 5 UEs, analytic network, distributed
     CoCo, 40 s, seed 0. CONFIG is a scenario TOML file (a run's config.toml repeats that run);
-    options override it. --controller and --backend take a built-in name or a class of your own
-    as package.module:Class (a module in the current folder works too); config.toml records it
-    that way, so the file replays.
+    options override it, and both override the preset's defaults. --controller and --backend
+    take a built-in name or a class of your own as package.module:Class (a module in the
+    current folder works too); config.toml records it that way, so the file replays.
 
-    Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png and
-    rss.png into the output folder.
+    Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png,
+    rss.png and manifest.json into the output folder, which appears whole when the run is
+    done. Ctrl-C stops after the current stage and writes the stages done, marked partial
+    (exit status 130); a second Ctrl-C stops at once and writes nothing.
     """
     from rich.console import Console
 
-    from cocogames.io.files import default_output_dir, prepare_output_dir
+    from cocogames.apps.signals import EXIT_INTERRUPTED, stop_on_signals
+    from cocogames.io.files import OutputExists, check_output_dir, default_output_dir, output_lock
     from cocogames.sim.simulator import Simulator
 
     scenario = _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
                                       coverage, solve, controller, backend)
-    sim = Simulator(scenario)  # plug-in names are checked here, before anything is written
     out = Path(out) if out is not None else default_output_dir()
-    prepare_output_dir(out, force=force)  # refuse before spending any time
     console = Console(stderr=True, quiet=quiet)
-    result = _run_with_progress(sim, console, quiet)
-    result.write(out, force=True)
+    check_output_dir(out)  # refuse before spending any time
+    if _holds_files(out) and not force:
+        raise OutputExists(f"output folder {out} already exists", out)
+    _preflight([scenario], yes, console)
+    with stop_on_signals("interrupted: stopping after this stage and writing the stages done "
+                         "(Ctrl-C again stops at once and writes nothing)",
+                         "stopping at once; nothing written") as stop:
+        sim = Simulator(scenario)  # plug-in names are checked here, before anything is written
+        with output_lock(out):
+            if _holds_files(out) and not force:  # another writer finished meanwhile
+                raise OutputExists(f"output folder {out} already exists", out)
+            result = _run_with_progress(sim, console, quiet, stop)
+            if result is None:
+                click.echo("interrupted before the first stage; nothing written", err=True)
+                raise SystemExit(EXIT_INTERRUPTED)
+            result.write(out, force=force)
+    if result.partial:
+        sc = result.scenario
+        click.echo(f"interrupted at t = {result.metrics['t'].iloc[-1]:g} s after "
+                   f"{len(result.metrics)} of {sc.n_stages} stages: the partial run is in "
+                   f"{out} (marked partial in summary.json and manifest.json)", err=True)
+        if quiet:
+            click.echo(str(out))
+        raise SystemExit(EXIT_INTERRUPTED)
     if not quiet:
         _print_summary(Console(), result, out)
     else:
         click.echo(str(out))
 
 
-def _run_with_progress(sim, console, quiet):
+def _holds_files(path: Path) -> bool:
+    return path.is_dir() and any(path.iterdir())
+
+
+#: a run estimated to take longer (s), or more of the machine's memory, needs --yes
+PREFLIGHT_SECONDS = 3600.0
+PREFLIGHT_MEMORY_FRACTION = 0.5
+#: an estimate longer than this (s) is shown before the run starts
+SHOW_ESTIMATE_S = 30.0
+
+
+def _preflight(scenarios, yes: bool, console, workers: int = 1) -> None:
+    """Refuse a run (or a reproduction's runs) that cannot fit in memory, and without --yes
+    one estimated to take over an hour or half the memory; show an estimate over 30 s."""
+    from cocogames.sim.preflight import (
+        advice,
+        check_fits,
+        format_bytes,
+        format_seconds,
+        machine_memory_bytes,
+    )
+    estimates = [(sc, check_fits(sc)) for sc in scenarios]
+    worst_sc, worst = max(estimates, key=lambda e: e[1].seconds)
+    total = sum(e.seconds for _, e in estimates) / max(1, workers)
+    memory = max(e.memory_bytes for _, e in estimates)
+    machine = machine_memory_bytes()
+    many = len(estimates) > 1
+    if not yes and machine and memory > PREFLIGHT_MEMORY_FRACTION * machine:
+        mem_sc, est = max(estimates, key=lambda e: e[1].memory_bytes)
+        setting, change = advice(mem_sc, est.memory_key)
+        raise click.ClickException(
+            f"{setting}: the run would need {est.describe_memory()}, over half of this "
+            f"machine's {format_bytes(machine)}; pass --yes to run it anyway, or {change}")
+    if not yes and total > PREFLIGHT_SECONDS:
+        setting, change = advice(worst_sc, worst.time_key)
+        what = (f"the {len(estimates)} runs would take about {format_seconds(total)} "
+                f"(the longest {worst.describe_time()})" if many else
+                f"the run would take {worst.describe_time()}")
+        raise click.ClickException(f"{setting}: {what}; pass --yes to run anyway, or {change}")
+    if total > SHOW_ESTIMATE_S:
+        what = (f"about {format_seconds(total)} for {len(estimates)} runs" if many
+                else worst.describe_time())
+        console.print(f"preflight estimate: {escape(what)} (rough, on one core)",
+                      highlight=False)
+
+
+def escape(text) -> str:
+    """A user's string, safe to print through rich (no markup is interpreted)."""
+    from rich.markup import escape as _escape
+    return _escape(str(text))
+
+
+def _progress_columns(*extra):
+    """The progress bar's columns, fitting 80 columns: label, bar, stages done / planned,
+    the caller's fields, elapsed and remaining time."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
-        Progress,
         TextColumn,
         TimeElapsedColumn,
         TimeRemainingColumn,
     )
+    return (TextColumn("{task.description}"), BarColumn(bar_width=16), MofNCompleteColumn(),
+            *extra, TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
+
+
+class _StopRun(Exception):
+    """Raised between stages to stop a run that the user interrupted."""
+
+
+def _run_with_progress(sim, console, quiet, stop=None):
+    """Run ``sim`` under a progress bar; returns its result, marked partial if ``stop`` was
+    requested (after the stage in progress), or None if it was requested before any stage."""
+    import time
+
+    from rich.progress import Progress, TextColumn
     sc = sim.scenario
-    label = (f"{sc.controller} · {sc.preset} · {sc.swarm.n_uavs} UAVs · {sc.backend}")
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("stages · t={task.fields[t]:>5.1f} s · RSS {task.fields[rss]:6.1f} dBm"),
-                  TimeElapsedColumn(), TimeRemainingColumn(), console=console,
-                  disable=quiet, transient=False) as bar:
-        task = bar.add_task(label, total=sc.n_stages, t=0.0, rss=float("nan"))
+    if not quiet:
+        console.print(f"{escape(sc.controller)} · {escape(sc.preset)} · {sc.swarm.n_uavs} "
+                      f"UAVs · {sc.ues.n_ues} UEs · {escape(sc.backend)} · {sc.n_stages} "
+                      f"stages of {sc.stage_period:g} s", highlight=False)
+    columns = _progress_columns(TextColumn("stages · RSS {task.fields[rss]:6.1f} dBm"))
+    start = time.perf_counter()
+    with Progress(*columns, console=console, disable=quiet, transient=False) as bar:
+        task = bar.add_task("run", total=sc.n_stages, rss=float("nan"))
 
         def progress(done, total, row):
-            bar.update(task, completed=done, t=row["t"], rss=row["avg_ue_rss_dbm"])
+            bar.update(task, completed=done, rss=row["avg_ue_rss_dbm"])
+            if stop is not None and stop.requested and done < total:
+                raise _StopRun
 
-        return sim.run(progress)
+        if stop is not None and stop.requested:
+            return None
+        try:
+            return sim.run(progress)
+        except _StopRun:
+            result = sim.result(time.perf_counter() - start)
+            result.partial = True
+            return result
 
 
 def _print_summary(console, result, out):
@@ -183,15 +311,15 @@ def _print_summary(console, result, out):
     for k, v in rows:
         table.add_row(k, v)
     console.print(table)
-    console.print(f"Results in [bold]{out}[/bold]")
+    console.print(f"Results in [bold]{escape(out)}[/bold]")
 
 
-@main.command(context_settings=CONTEXT)
+@main.command(context_settings=CONTEXT, short_help="Time the stage game and a default run.")
 @click.option("--quick", is_flag=True, help="A small subset that runs in under a minute.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the results (median, min, max of every case) to this JSON file.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
-              help="Draw stage time vs swarm size (log-log) into this PNG.")
+              help="Draw stage time vs swarm size (log-log) into this PNG (or .pdf, .svg).")
 @click.option("--repeats", type=click.IntRange(min=1),
               help="Timed repeats per case, after one warm-up.  [default: 7, quick 3]")
 def bench(quick, json_path, plot_path, repeats):
@@ -199,39 +327,46 @@ def bench(quick, json_path, plot_path, repeats):
 
     Prints a table of median, min and max wall times (ms) and the ratio to the paper's 50 ms
     per stage. Timings depend on the machine and its load; nothing passes or fails on them.
+    The --json and --plot paths are checked before anything is timed.
     """
     from rich.console import Console
     from rich.table import Table
 
     from cocogames.apps.bench import format_table, plot_scaling, run_bench, write_json
+    from cocogames.io.files import check_output_file
 
+    if json_path is not None:
+        check_output_file(json_path, (".json",), "--json file")
+    if plot_path is not None:
+        check_output_file(plot_path, (".png", ".pdf", ".svg"), "--plot file")
     err = Console(stderr=True)
     result = run_bench(quick=quick, repeats=repeats,
-                       progress=lambda c: err.print(f"  {c.name}: {1e3 * c.median_s:.2f} ms"))
+                       progress=lambda c: err.print(f"  {escape(c.name)}: "
+                                                    f"{1e3 * c.median_s:.2f} ms"))
     table = Table(title="coco bench (wall time, ms)", header_style="bold")
     table.add_column("case", no_wrap=True)
     for col in ("median", "min", "max", "50 ms / median"):
         table.add_column(col, justify="right", no_wrap=True)
     for row in format_table(result):
-        table.add_row(*row)
+        table.add_row(*map(escape, row))
     console = Console(width=max(Console().width, 100))
     console.print(table)
     for cov, sc in result["scaling"].items():
-        console.print(f"whole-swarm stage time ({cov} coverage) ∝ n^{sc['exponent']:.2f} "
-                      f"over n = {', '.join(map(str, sc['n_uavs']))}")
+        console.print(f"whole-swarm stage time ({escape(cov)} coverage) ∝ "
+                      f"n^{sc['exponent']:.2f} over n = {', '.join(map(str, sc['n_uavs']))}")
     if json_path is not None:
         write_json(result, json_path)
-        console.print(f"Results in [bold]{json_path}[/bold]")
+        console.print(f"Results in [bold]{escape(json_path)}[/bold]")
     if plot_path is not None:
         plot_scaling(result, plot_path)
-        console.print(f"Plot in [bold]{plot_path}[/bold]")
+        console.print(f"Plot in [bold]{escape(plot_path)}[/bold]")
 
 
-@main.command(context_settings=CONTEXT)
+@main.command(context_settings=CONTEXT, short_help="Regenerate the paper's Figs. 2-6.")
 @click.option("--figures", default="all", show_default=True,
               help="Comma-separated figures to make (2a,2b,3a,3b,4,5,6) or 'all'.")
 @click.option("--trials", type=click.IntRange(min=1), default=20, show_default=True,
-              help="Trials (seeds 0..N-1) per configuration.")
+              help="Trials (seeds 0..N-1) per configuration; claims get verdicts from 10.")
 @click.option("--backend", type=str, default="analytic", show_default=True,
               cls=_LazyHelpOption, help_factory=lambda: "Network model of every run: "
               + _backend_help().split(": ", 1)[1], help="Network model of every run.")
@@ -243,63 +378,102 @@ def bench(quick, json_path, plot_path, repeats):
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder.  [default: runs/reproduce-<timestamp>]")
 @click.option("--resume", is_flag=True,
-              help="Continue in an existing folder: skip finished runs, redo broken ones.")
+              help="Continue in an existing folder: reuse the runs made with the same settings "
+                   "whose files are intact, redo every other.")
 @click.option("--duration-factor", type=click.FloatRange(min=0, min_open=True), default=1.0,
               show_default=True, help="Scale the 40 s / 80 s durations (for quick checks).")
+@click.option("--yes", "-y", is_flag=True,
+              help="Run even if the preflight estimate says it will take over an hour.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 def reproduce(figures, trials, backend, workers, ray_address, out, resume, duration_factor,
-              quiet):
+              yes, quiet):
     """Regenerate the experiments of the paper's Section V (Figs. 2-6).
 
     Every run is written under OUT/runs/<experiment>/<config>/seed-<s>/ in the format of
     `coco run`; aggregates go to OUT/summary.csv, figures to OUT/fig*.png, and OUT/index.html
-    shows them all with the paper's claims and their verdicts.
+    shows them all with the paper's claims and their verdicts. Ctrl-C (or SIGTERM) starts no
+    new run, lets the running ones finish and keeps every finished run (exit status 130);
+    a second Ctrl-C cancels the running ones at once. --resume then continues.
     """
+    import os
+
     from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    from rich.progress import Progress, TextColumn
 
     from cocogames.apps import reproduce as R
-    from cocogames.io.files import default_output_dir
+    from cocogames.apps.signals import EXIT_INTERRUPTED, stop_on_signals
+    from cocogames.io.files import OutputExists, check_output_dir, default_output_dir
 
     chosen = R.parse_figures(figures)  # refused here, before any progress bar starts
+    R.check_backend(backend)
     if out is None:
         out = default_output_dir().with_name("reproduce-" + default_output_dir().name)
+    check_output_dir(out)
+    if _holds_files(out) and not resume:
+        raise OutputExists(f"output folder {out} already exists", out)
     console = Console(stderr=True, quiet=quiet)
-    counts = {"done": 0, "failed": 0, "skipped": 0}
-    with Progress(TextColumn("[bold]reproduce"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("runs · {task.fields[failed]} failed"), TimeElapsedColumn(),
-                  TextColumn("left"), TimeRemainingColumn(), console=console,
-                  disable=quiet) as bar:
-        task = bar.add_task("runs", total=None, failed=0)
+    specs = R.plan_runs(chosen, trials, backend, duration_factor)
+    unique = list({sp.scenario.replace(seed=0): None for sp in specs})
+    if specs:
+        _preflight([sc for sc in unique for _ in range(trials)], yes, console,
+                   workers=workers or os.cpu_count() or 1)
+    counts = {"done": 0, "failed": 0, "skipped": 0, "redone": 0}
+    redone = []
+    columns = _progress_columns(TextColumn("runs · {task.fields[failed]} failed"))
+    try:
+        with stop_on_signals("interrupted: starting no new run, letting the running ones "
+                             "finish (Ctrl-C again cancels them)",
+                             "cancelling the running runs") as stop, \
+                Progress(*columns, console=console, disable=quiet) as bar:
+            task = bar.add_task("reproduce", total=None, failed=0)
 
-        def on_plan(total):
-            bar.update(task, total=total)
+            def on_plan(total):
+                bar.update(task, total=total)
 
-        def progress(outcome):
-            counts["done" if outcome.ok else "failed"] += 1
-            counts["skipped"] += outcome.skipped
-            if not outcome.ok:
-                console.print(f"[red]failed[/red] {outcome.spec.experiment}/"
-                              f"{outcome.spec.config}/seed-{outcome.spec.seed}: {outcome.error}")
-            bar.update(task, advance=1, failed=counts["failed"])
+            def progress(outcome):
+                counts["done" if outcome.ok else "failed"] += 1
+                counts["skipped"] += outcome.skipped
+                if outcome.redone:
+                    redone.append(outcome)
+                if not outcome.ok:
+                    console.print(f"[red]failed[/red] {escape(outcome.spec.label)}: "
+                                  f"{escape(outcome.error)}", highlight=False)
+                bar.update(task, advance=1, failed=counts["failed"])
 
-        result = R.reproduce(out, chosen, trials, backend, workers, ray_address, resume,
-                             duration_factor, progress, on_plan)
+            result = R.reproduce(out, chosen, trials, backend, workers, ray_address, resume,
+                                 duration_factor, progress, on_plan, stop=stop)
+    except R.Interrupted as exc:
+        _say_redone(redone)
+        finished = sum(o.ok for o in exc.outcomes)
+        left = exc.remaining + exc.cancelled
+        kept = f"{finished} finished runs are kept in {out}"
+        if left:
+            click.echo(f"interrupted: {kept}, {exc.cancelled} running runs were cancelled; "
+                       f"the same command with --resume reuses them and runs the {left} "
+                       f"left of {len(specs)}", err=True)
+        else:
+            click.echo(f"interrupted: every run finished ({kept}); the same command with "
+                       "--resume only aggregates them", err=True)
+        raise SystemExit(EXIT_INTERRUPTED) from None
+    _say_redone(redone)
     resumed = f" ({counts['skipped']} already complete)" if counts["skipped"] else ""
     click.echo(f"{counts['done']} runs done{resumed}, {counts['failed']} failed, "
                f"in {result.wall_time_s:.0f} s")
+    if not specs:
+        click.echo(f"figures {', '.join(chosen)} need no simulation runs")
     for c in result.claims:
         click.echo(f"- {c['claim']}: {c['verdict']} ({c['evidence']})")
     click.echo(f"Results in {result.root} (open index.html)")
     if result.failures:
         raise SystemExit(1)
+
+
+def _say_redone(redone) -> None:
+    if redone:
+        first = redone[0]
+        more = f" and {len(redone) - 1} more" if len(redone) > 1 else ""
+        click.echo(f"redid {len(redone)} runs whose earlier output failed its checks: "
+                   f"{first.spec.label} ({first.redone}){more}; see claims.json", err=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -88,6 +88,17 @@ class CocoController(Controller):
     def hop_limit(self) -> int:
         return self.game.hop_limit
 
+    def reset(self, n_uavs: int, seed: int) -> None:
+        """Warm up: solve a tiny stage (two UAVs, a few cells) with this controller's settings,
+        so that compiling (or loading) the solver's kernels happens here, before the first
+        timed stage, and never counts as ``stage_time_s``."""
+        from cocogames.models.roi import Roi
+        roi = Roi.from_ue_positions([[0.0, 0.0], [20.0, 5.0], [-10.0, 15.0]])
+        pos = np.array([[0.0, 0.0, 20.0], [15.0, 0.0, 20.0]])
+        hops = np.array([[0.0, 1.0], [1.0, 0.0]])
+        self.act(Observation(t=0.0, uav_pos=pos, uav_vel=np.zeros_like(pos), roi=roi,
+                             hop_counts=hops, tau=1.0, v_max=5.0))
+
     def neighbourhood_hop_counts(self, obs: Observation) -> np.ndarray:
         """The hop counts the games are built on: the routing view."""
         return obs.hop_counts
@@ -116,7 +127,12 @@ class CocoController(Controller):
         threads = self.threads if len(groups) >= self.MIN_GAMES_FOR_THREADS else 1
         if threads > 1:  # the games are independent
             with ThreadPoolExecutor(threads) as pool:
-                solved = list(pool.map(solve, groups))
+                futures = [pool.submit(solve, g) for g in groups]
+                try:
+                    solved = [f.result() for f in futures]
+                except BaseException:  # an interrupt: drop the games not yet started
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
         else:
             solved = map(solve, groups)
         actions = np.zeros(n, dtype=int)

@@ -105,6 +105,13 @@ def check_output_dir(path) -> Path:
     if not os.access(base, os.W_OK | os.X_OK):
         raise OutputUnwritable(f"cannot create output folder {path}: no permission to write "
                                f"in {base}", path)
+    if base == path.parent:  # probe: some file systems (/proc, read-only mounts) refuse
+        try:
+            with tempfile.TemporaryFile(dir=base):
+                pass
+        except OSError as exc:
+            raise OutputUnwritable(f"cannot create output folder {path}: cannot write in "
+                                   f"{base} ({exc.strerror})", path) from None
     return path
 
 

@@ -25,6 +25,7 @@ from cocogames.world.swarm import initial_uav_state
 from cocogames.world.ues import make_ue_motion
 
 from . import metrics as M
+from .checks import check_decision
 from .preflight import check_fits
 from .result import SimulationResult
 
@@ -80,6 +81,7 @@ class Simulator:
         t2 = time.perf_counter()
         decision = self.controller.act(obs)
         t3 = time.perf_counter()
+        check_decision(decision, self.controller, self.stage, self.t, sc.swarm.n_uavs)
         stage_time = t3 - t2
         row = self._metrics_row(obs, net, decision, stage_time)
         self.timings = {"roi": t1 - t0, "network": t2 - t1, "controller": stage_time,
