@@ -33,6 +33,10 @@ class CocoGroup(click.Group):
             raise click.ClickException(f"{exc}; {hint}" if hint else str(exc)) from None
         except (ConfigError, OutputError, ControllerError) as exc:
             raise click.ClickException(str(exc)) from None
+        except click.UsageError as exc:  # one line, like every other refusal
+            sub = f" {ctx.invoked_subcommand}" if ctx.invoked_subcommand else ""
+            click.echo(f"Error: {exc.format_message()} (see coco{sub} --help)", err=True)
+            raise click.exceptions.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
             click.echo("interrupted", err=True)
             raise click.exceptions.Exit(EXIT_INTERRUPTED) from None
@@ -132,8 +136,8 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
 @click.option("--force", is_flag=True,
               help="Replace the output folder, as a whole, if it exists.")
 @click.option("--yes", "-y", is_flag=True,
-              help="Run even if the preflight estimate says it will take over an hour or "
-                   "half the memory.")
+              help="Run even if the preflight estimate says it will take over half an hour "
+                   "or half the memory.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar or table.")
 def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
         backend, out, force, yes, quiet):
@@ -195,7 +199,7 @@ def _holds_files(path: Path) -> bool:
 
 
 #: a run estimated to take longer (s), or more of the machine's memory, needs --yes
-PREFLIGHT_SECONDS = 3600.0
+PREFLIGHT_SECONDS = 1800.0
 PREFLIGHT_MEMORY_FRACTION = 0.5
 #: an estimate longer than this (s) is shown before the run starts
 SHOW_ESTIMATE_S = 30.0
@@ -203,7 +207,7 @@ SHOW_ESTIMATE_S = 30.0
 
 def _preflight(scenarios, yes: bool, console, workers: int = 1) -> None:
     """Refuse a run (or a reproduction's runs) that cannot fit in memory, and without --yes
-    one estimated to take over an hour or half the memory; show an estimate over 30 s."""
+    one estimated to take over half an hour or half the memory; show an estimate over 30 s."""
     from cocogames.sim.preflight import (
         advice,
         check_fits,
@@ -383,7 +387,7 @@ def bench(quick, json_path, plot_path, repeats):
 @click.option("--duration-factor", type=click.FloatRange(min=0, min_open=True), default=1.0,
               show_default=True, help="Scale the 40 s / 80 s durations (for quick checks).")
 @click.option("--yes", "-y", is_flag=True,
-              help="Run even if the preflight estimate says it will take over an hour.")
+              help="Run even if the preflight estimate says it will take over half an hour.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 def reproduce(figures, trials, backend, workers, ray_address, out, resume, duration_factor,
               yes, quiet):
@@ -435,9 +439,12 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
                 counts["skipped"] += outcome.skipped
                 if outcome.redone:
                     redone.append(outcome)
-                if not outcome.ok:
-                    console.print(f"[red]failed[/red] {escape(outcome.spec.label)}: "
-                                  f"{escape(outcome.error)}", highlight=False)
+                if not outcome.ok:  # shown even with --quiet
+                    if quiet:
+                        click.echo(f"failed {outcome.spec.label}: {outcome.error}", err=True)
+                    else:
+                        console.print(f"[red]failed[/red] {escape(outcome.spec.label)}: "
+                                      f"{escape(outcome.error)}", highlight=False)
                 bar.update(task, advance=1, failed=counts["failed"])
 
             result = R.reproduce(out, chosen, trials, backend, workers, ray_address, resume,
@@ -447,10 +454,10 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
         finished = sum(o.ok for o in exc.outcomes)
         left = exc.remaining + exc.cancelled
         kept = f"{finished} finished runs are kept in {out}"
+        cancelled = f", {exc.cancelled} running runs were cancelled" if exc.cancelled else ""
         if left:
-            click.echo(f"interrupted: {kept}, {exc.cancelled} running runs were cancelled; "
-                       f"the same command with --resume reuses them and runs the {left} "
-                       f"left of {len(specs)}", err=True)
+            click.echo(f"interrupted: {kept}{cancelled}; the same command with --resume "
+                       f"reuses them and runs the {left} left of {len(specs)}", err=True)
         else:
             click.echo(f"interrupted: every run finished ({kept}); the same command with "
                        "--resume only aggregates them", err=True)

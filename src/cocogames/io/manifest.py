@@ -104,13 +104,14 @@ def _differences(a: dict, b: dict, prefix: str = "") -> list[str]:
     return out
 
 
-def check_run(folder, scenario: Scenario | None = None, required=()) -> str | None:
+def check_run(folder, scenario: Scenario | None = None, required=(),
+              allow_partial: bool = False) -> str | None:
     """Why the run in ``folder`` cannot be reused for ``scenario`` (one line), or None.
 
     Refused: no folder or no manifest; another manifest format or package version; another
     scenario (the first differences are named); a partial run; any of ``required`` or of the
     manifest's files missing, of another size or another SHA-256 (changed, truncated,
-    corrupted).
+    corrupted). ``allow_partial`` accepts a partial run whose files hold.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -128,7 +129,7 @@ def check_run(folder, scenario: Scenario | None = None, required=()) -> str | No
                             {"scenario": scenario.to_dict()})
         shown = "; ".join(diff[:3]) + (f"; {len(diff) - 3} more" if len(diff) > 3 else "")
         return f"made with other settings: {shown or 'scenario differs'}"
-    if manifest.get("partial"):
+    if manifest.get("partial") and not allow_partial:
         return (f"partial (interrupted after {manifest.get('stages_done')} of "
                 f"{manifest.get('n_stages')} stages)")
     files = manifest.get("files") or {}

@@ -48,7 +48,7 @@ _C_METRIC = 4e-9       # per UAV x neighbour x cell (the payoff metric)
 _C_ROI = 2e-7          # per cell of the ROI's bounding box
 _C_STAGE = 1e-3        # per stage (fixed overhead)
 _SPOT_M = 10.0         # m, about the reach of one UAV's candidate positions
-_C_STEP_UAV = 5e-6     # per integration step of the double integrator
+_C_STEP_UAV = 8e-6     # per integration step of the double integrator
 _C_STEP_UE = (5e-6, 4e-6)  # per goal_walk step: fixed, and per UE with ORCA
 _C_ADAPT = 2e-7        # per substep x (UAV x cell + UAV x basis²) of the adaptive law
 

@@ -24,11 +24,14 @@ HOP_LIMITS = (1, 2, 3)
 
 def parse_figures(figures) -> tuple[str, ...]:
     """The figures asked for: ``"all"``, a comma-separated string, or a sequence of names;
-    an unknown name is a :class:`~cocogames.config.ConfigError` naming it and the choices."""
+    an unknown name, or none at all, is a :class:`~cocogames.config.ConfigError` naming the
+    choices."""
     if isinstance(figures, str):
         figures = FIGURES if figures.strip() == "all" else [
             f.strip() for f in figures.split(",") if f.strip()]
     figures = tuple(figures)
+    if not figures:
+        raise ConfigError(f"no figure given; choose from {', '.join(FIGURES)} or all")
     for f in figures:
         if f not in FIGURES:
             raise ConfigError(f"unknown figure {f!r}; choose from {', '.join(FIGURES)} or all")

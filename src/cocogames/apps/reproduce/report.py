@@ -168,7 +168,8 @@ def fig3a(ts):
         ax.set_title(f"n = {n} UAVs")
         ax.set_xlabel("time (s)")
         ax.grid(alpha=0.3)
-        ax.legend()
+        if ax.get_legend_handles_labels()[0]:  # a panel without runs has no legend
+            ax.legend()
     axes[0].set_ylabel("average payoff $M_i$ (dBm)")
     fig.suptitle("Fig. 3a · payoff vs time, stationary ROI, mean ± std over trials")
     return fig
@@ -215,7 +216,8 @@ def _rss_panels(ts, panels, title, reference=False):
         ax.set_title(name)
         ax.set_xlabel("time (s)")
         ax.grid(alpha=0.3)
-        ax.legend(loc="lower right", fontsize=7, ncol=2 if reference else 1)
+        if ax.get_legend_handles_labels()[0]:  # a panel without runs has no legend
+            ax.legend(loc="lower right", fontsize=7, ncol=2 if reference else 1)
     axes[0, 0].set_ylabel("average UE RSS (dBm)")
     fig.suptitle(title)
     return fig
@@ -268,9 +270,9 @@ def markdown_report(summary: pd.DataFrame, claims, wall_s: float, figures=None) 
     """The README's reproduction table and claims, as Markdown (or, when no run was needed,
     a line saying so)."""
     if summary.empty:
-        asked = ", ".join(figures) if figures else "the figures asked for"
-        return (f"No simulation runs: {asked} need none (figures 3a, 4, 5 and 6 run "
-                f"simulations; 2a, 2b and 3b do not).\n\nWall time: {wall_s:.0f} s.\n")
+        asked = f" (asked for: {', '.join(figures)})" if figures else ""
+        return (f"No simulation runs were needed{asked}: figures 3a, 4, 5 and 6 run "
+                f"simulations, 2a, 2b and 3b do not.\n\nWall time: {wall_s:.0f} s.\n")
     lines = ["| n | scenario | CoCo (k=3) | disk | adaptive |", "|---|---|---|---|---|"]
 
     def cell(controller, preset, n):
