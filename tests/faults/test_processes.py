@@ -173,17 +173,21 @@ def test_a_second_reproduction_into_a_busy_folder_is_refused(tmp_path):
 
 def test_force_interrupted_leaves_one_whole_run(tmp_path):
     """Oracle: the manifest. `--force` over an existing run, interrupted during the new run:
-    the folder is the new partial run, whole (the issue saw new config and metrics beside the
-    old summary and figures)."""
+    the folder is one whole run, the new partial one (or the old one, had the signal come
+    before the first stage), never a mix (the issue saw new config and metrics beside the old
+    summary and figures)."""
+    import time
     out = tmp_path / "D"
     assert coco("run", "-q", "--duration", "2", "--seed", "1", "--out", out).returncode == 0
     proc = start("run", *SLOW_RUN, "--seed", "2", "--out", out, "--force")
     assert wait_for(lambda: _started(proc), 90)
+    time.sleep(0.3)
     interrupt(proc)
     proc.communicate(timeout=90)
     assert proc.returncode == 130
-    assert_whole_run(out, seed=2)
-    assert read_manifest(out)["partial"] is True
+    assert_whole_run(out)
+    m = read_manifest(out)
+    assert (m["seed"], m["partial"]) in ((2, True), (1, False))
     assert no_debris(tmp_path, "D")
 
 
