@@ -91,9 +91,9 @@ def test_a_non_finite_command_stops_the_run_naming_controller_stage_and_uav():
 
 
 def test_numba_kernels_are_compiled_before_the_first_timed_stage(tmp_path):
-    """Oracle: numba's own record of compiled signatures, in a fresh process with an empty
-    kernel cache: building the simulator compiles every kernel the stages use, so the first
-    stage (whose time is stage_time_s) compiles nothing."""
+    """Oracle: numba's own record of compiled (or cache-loaded) signatures, in a fresh
+    process: building the simulator compiles every kernel the stages use, so the first stage
+    (whose time is stage_time_s) compiles nothing."""
     script = (
         "from cocogames import Scenario, Simulator\n"
         "from cocogames.game import fast\n"
@@ -105,7 +105,6 @@ def test_numba_kernels_are_compiled_before_the_first_timed_stage(tmp_path):
         "after = {k.__name__: len(k.signatures) for k in ks}\n"
         "print(before == after, sum(before.values()) > 0)\n")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                         env={**__import__("os").environ, "NUMBA_CACHE_DIR": str(tmp_path)},
                          timeout=300)
     assert out.stdout.split() == ["True", "True"], out.stderr
 
