@@ -22,7 +22,7 @@ the tests) by three exact reductions:
    are left out of the supports.
 3. **Sharing.** Predictions, braking points, feasibility, candidate discs and (given the hop
    matrix) the pairwise RSS tables of every UAV pair within k hops are computed once per stage
-   (:class:`SwarmTables`) and shared by all local games that contain them.
+   (:class:`FastStage`) and shared by all local games that contain them.
 
 Constants dropped in (1) shift ``E[M_i]`` by an amount independent of ``a``; the marginals,
 the executed actions, the residual and the best-response gap of SPEC §6 are invariant to such
@@ -34,12 +34,21 @@ distances in one vectorised numpy ``log10`` call per array (0.9 ns a value, agai
 scalar compiled loop). Measured (docs/performance.md): one UAV's local stage, |N_i| = 8, 1000
 cells, 49 actions, 1.9 ms (``fixed``) and 4.6 ms (``expected``) against 14 ms and 2.0 s on
 the reference path.
+
+The kernels take their data as a few named tuples (numba compiles a field access to a struct
+read, and a named-tuple argument costs about a microsecond more to dispatch than the same
+arrays passed one by one): :class:`Cells` (the ROI), :class:`Tiles` (the cells grouped into
+tiles), :class:`Candidates` (the members' evaluated candidates), :class:`Discs` (the balls
+the locality bounds use), :class:`Neighbours` (the CSR neighbour lists), :class:`Contested`
+(the contested cells and their sorted supports), :class:`Pairs` (the pairwise RSS tables) and
+:class:`Payoff` (what a player's expected payoff is made of). :func:`solve_local` builds them.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,12 +64,105 @@ TILE_CELLS = 4
 _EPS_D2 = 1e-9  # m², safety margin on squared-distance comparisons (about 1e-10 dB)
 
 
+class Cells(NamedTuple):
+    """The ROI cells the coverage term sums over, and where their receivers are."""
+
+    xy: np.ndarray  #: ``[R, 2]`` m, the cell centres (C-contiguous)
+    w: np.ndarray  #: ``[R]``, the cell weights p(r)
+    ue_h: float  #: m, the receivers' (UEs') height
+
+
+class Tiles(NamedTuple):
+    """The cells grouped into square tiles (:func:`_tiles`), in CSR form."""
+
+    ptr: np.ndarray  #: ``[T + 1]`` int64, tile t's cells are ``cells[ptr[t]:ptr[t + 1]]``
+    cells: np.ndarray  #: ``[R]`` int64, cell indices, grouped by tile
+    lo: np.ndarray  #: ``[T, 2]`` m, the lower corner of each tile's bounding box of centres
+    hi: np.ndarray  #: ``[T, 2]`` m, its upper corner
+
+
+class Candidates(NamedTuple):
+    """The local game's members' evaluated candidate points, in player order."""
+
+    pos: np.ndarray  #: ``[P, A, 3]`` m, where each action's payoff is evaluated
+    feas: np.ndarray  #: ``[P, A]`` bool, the feasible actions
+    coast: int  #: the coasting (zero-acceleration) action
+    d0: float  #: m, the channel's reference distance: every distance is clamped to it
+
+
+class Discs(NamedTuple):
+    """One horizontal disc per member, holding the points it may be at: its own candidates
+    (for the bounds on its own RSS) or, as a neighbour, its candidates (``expected``) or its
+    coasting point (``fixed``, radius 1e-9 m)."""
+
+    x: np.ndarray  #: ``[P]`` m, centre
+    y: np.ndarray  #: ``[P]`` m
+    z: np.ndarray  #: ``[P]`` m, height
+    rho: np.ndarray  #: ``[P]`` m, radius
+
+
+class Neighbours(NamedTuple):
+    """Each member's neighbours in the local game, in CSR form; edge t = (p, idx[t]) for
+    ``ptr[p] <= t < ptr[p + 1]``."""
+
+    ptr: np.ndarray  #: ``[P + 1]`` int64
+    idx: np.ndarray  #: ``[E]`` int64, local player indices, each row sorted
+
+
+class Contested(NamedTuple):
+    """Every member's contested cells (c indexes them, player by player) and the support of
+    the max over the neighbours that matter at each (s indexes the support points, cell by
+    cell). :func:`_contested` returns the values as distances (m, clamped to d0) and ``idx``
+    unfilled; :func:`solve_local` turns ``ownv`` (and, ``expected``, ``sval``) into dBm in
+    place and (``expected``) :func:`_sort_supports` sorts each support and fills ``idx``.
+    ``sval``, ``snb``, ``sact`` and ``sslot`` are filled, and ``idx`` has rows, in
+    ``expected`` mode only (``idx`` is ``[0, A]`` in ``fixed`` mode, which reads ``cstart``,
+    ``cw`` and ``ownv``, with ``mcoast``, and the support sizes)."""
+
+    cstart: np.ndarray  #: ``[P + 1]`` int64, player p's cells are ``cstart[p]:cstart[p + 1]``
+    cw: np.ndarray  #: ``[C]``, the cell's weight p(r)
+    ownv: np.ndarray  #: ``[C, A]`` dBm, the player's own RSS there per action
+    sstart: np.ndarray  #: ``[C + 1]`` int64, cell c's support is ``sstart[c]:sstart[c + 1]``
+    sval: np.ndarray  #: ``[S]`` dBm, the support values (a kept neighbour's candidates)
+    snb: np.ndarray  #: ``[S]`` int64, the neighbour (local index) of each support point
+    sact: np.ndarray  #: ``[S]`` int64, its action
+    sslot: np.ndarray  #: ``[S]`` int64, its neighbour's slot among the cell's kept ones
+    nslot: np.ndarray  #: ``[C]`` int64, the number of neighbours kept at the cell
+    idx: np.ndarray  #: ``[C, A]`` int64, support points strictly below ``ownv[c, a]``
+
+
+class Pairs(NamedTuple):
+    """The pairwise RSS tables the UAV-to-UAV term reads, and which one each directed edge t
+    of :class:`Neighbours` reads."""
+
+    tables: np.ndarray  #: ``[K, A, A]`` dBm, one per UAV pair (u, v): psi(e_u(a), e_v(b))
+    pid: np.ndarray  #: ``[E]`` int64, the table of edge t = (p, j)
+    transposed: np.ndarray  #: ``[E]`` bool, that table is (j, p)'s: read it as ``[b, a]``
+
+
+class Payoff(NamedTuple):
+    """What a player's expected payoff is made of, besides :class:`Contested` and
+    :class:`Pairs`: ``alpha_a * coverage + alpha_b * pairwise - effort``. ``lin`` is the part
+    of the coverage that does not depend on the marginals: the weighted own RSS over the
+    own-only cells, plus (``fixed``) ``max(own, coasting neighbours)`` over the contested ones;
+    in ``expected`` mode :func:`_contested_expectation` adds the contested cells per update."""
+
+    lin: np.ndarray  #: ``[P, A]`` dBm (weighted sums over cells)
+    effort: np.ndarray  #: ``[A]`` dB, the effort penalty per action
+    alpha_a: float  #: weight of the coverage term
+    alpha_b: float  #: weight of the pairwise term
+    expected: bool  #: coverage mode ``expected`` (add the contested cells' E[max])
+
+
 @njit(cache=True, nogil=True)
-def _classify(cxy, ue_h, ox, oy, oz, rho, nb_ptr, nb_idx):
+def _classify_kernel(cells, own, nb):
     """cls[p, r]: 0 dropped (a neighbour always at least as strong), 1 own only (p always at
-    least as strong as every neighbour), 2 contested: the plain per-cell classification, which
-    :func:`_classify_tiled` (used by :func:`solve_local`) reproduces faster; kept as its
-    test oracle."""
+    least as strong as every neighbour), 2 contested, from the discs ``own`` (each member's
+    candidates, also used as the neighbours' discs) and the lists ``nb``: the plain per-cell
+    classification, which :func:`_classify_tiled_kernel` (used by :func:`solve_local`)
+    reproduces faster; kept as its test oracle (called through :func:`_classify`)."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    ox, oy, oz, rho = own.x, own.y, own.z, own.rho
     P = ox.shape[0]
     R = cxy.shape[0]
     cls = np.zeros((P, R), dtype=np.int8)
@@ -79,14 +181,14 @@ def _classify(cxy, ue_h, ox, oy, oz, rho, nb_ptr, nb_idx):
             hi = D + rho[u]
             dmax2[u] = hi * hi + dz2
         for p in range(P):
-            s, e = nb_ptr[p], nb_ptr[p + 1]
+            s, e = nb.ptr[p], nb.ptr[p + 1]
             if s == e:
                 cls[p, r] = 1
                 continue
             min_dmax = np.inf
             min_dmin = np.inf
             for t in range(s, e):
-                q = nb_idx[t]
+                q = nb.idx[t]
                 if dmax2[q] < min_dmax:
                     min_dmax = dmax2[q]
                 if dmin2[q] < min_dmin:
@@ -100,10 +202,18 @@ def _classify(cxy, ue_h, ox, oy, oz, rho, nb_ptr, nb_idx):
     return cls
 
 
+def _classify(cxy, ue_h, ox, oy, oz, rho, nb_ptr, nb_idx):
+    """:func:`_classify_kernel` called with plain arrays (cell centres ``[R, 2]`` m, receiver
+    height m, the discs' centres and radii ``[P]`` m, the CSR neighbour lists)."""
+    return _classify_kernel(Cells(cxy, np.zeros(cxy.shape[0]), float(ue_h)),
+                            Discs(ox, oy, oz, rho), Neighbours(nb_ptr, nb_idx))
+
+
 @njit(cache=True, nogil=True, inline="always")
-def _disc_tile_bounds(cx, cy, cz, rho, lx, ly, hx, hy, ue_h):
-    """Smallest and largest squared distance from a disc of radius ``rho`` around (cx, cy) at
-    height cz to any receiver at height ``ue_h`` in the tile [lx, hx] x [ly, hy]."""
+def _disc_tile_bounds(d, u, lx, ly, hx, hy, ue_h):
+    """Smallest and largest squared distance from disc u of ``d`` (:class:`Discs`) to any
+    receiver at height ``ue_h`` in the tile [lx, hx] x [ly, hy]."""
+    cx, cy, cz, rho = d.x[u], d.y[u], d.z[u], d.rho[u]
     nx = max(lx - cx, 0.0, cx - hx)
     ny = max(ly - cy, 0.0, cy - hy)
     fx = max(abs(cx - lx), abs(cx - hx))
@@ -115,15 +225,17 @@ def _disc_tile_bounds(cx, cy, cz, rho, lx, ly, hx, hy, ue_h):
 
 
 @njit(cache=True, nogil=True)
-def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, oz, rho,
-                    nb_ptr, nb_idx, qx, qy, qz, qrho):
-    """:func:`_classify` with a first pass over square tiles of cells (``q*``: the discs of
-    the members as neighbours, which in ``fixed`` mode shrink to their coasting points): a tile whose bounding
-    rectangle is dropped (or own only) for a player as a whole is marked without visiting its
-    cells; in the other tiles only the neighbours that can set the per-cell minima are read."""
-    P = ox.shape[0]
+def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
+    """:func:`_classify_kernel` with a first pass over square tiles of cells (``tiles``), and
+    separate discs for the members as neighbours (``nbd``, which in ``fixed`` mode shrink to
+    their coasting points): a tile whose bounding rectangle is dropped (or own only) for a
+    player as a whole is marked without visiting its cells; in the other tiles only the
+    neighbours that can set the per-cell minima are read."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    nb_ptr, nb_idx = nb.ptr, nb.idx
+    P = own.x.shape[0]
     R = cxy.shape[0]
-    T = tile_ptr.shape[0] - 1
+    T = tiles.ptr.shape[0] - 1
     cls = np.zeros((P, R), dtype=np.int8)
     tmin2 = np.empty(P)
     tmax2 = np.empty(P)
@@ -131,19 +243,17 @@ def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, o
     tqmax2 = np.empty(P)
     cand = np.empty(P, dtype=np.int64)
     for tile in range(T):
-        lx, ly = tile_lo[tile, 0], tile_lo[tile, 1]
-        hx, hy = tile_hi[tile, 0], tile_hi[tile, 1]
+        lx, ly = tiles.lo[tile, 0], tiles.lo[tile, 1]
+        hx, hy = tiles.hi[tile, 0], tiles.hi[tile, 1]
         for u in range(P):
-            tmin2[u], tmax2[u] = _disc_tile_bounds(ox[u], oy[u], oz[u], rho[u], lx, ly, hx, hy,
-                                                   ue_h)
-            tqmin2[u], tqmax2[u] = _disc_tile_bounds(qx[u], qy[u], qz[u], qrho[u], lx, ly, hx,
-                                                     hy, ue_h)
-        c0, c1 = tile_ptr[tile], tile_ptr[tile + 1]
+            tmin2[u], tmax2[u] = _disc_tile_bounds(own, u, lx, ly, hx, hy, ue_h)
+            tqmin2[u], tqmax2[u] = _disc_tile_bounds(nbd, u, lx, ly, hx, hy, ue_h)
+        c0, c1 = tiles.ptr[tile], tiles.ptr[tile + 1]
         for p in range(P):
             s, e = nb_ptr[p], nb_ptr[p + 1]
             if s == e:
                 for i in range(c0, c1):
-                    cls[p, tile_cells[i]] = 1
+                    cls[p, tiles.cells[i]] = 1
                 continue
             mdmax = np.inf
             mdmin = np.inf
@@ -155,7 +265,7 @@ def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, o
                 continue  # all dropped (cls already 0)
             if tmax2[p] * (1.0 + 1e-12) + _EPS_D2 <= mdmin:
                 for i in range(c0, c1):
-                    cls[p, tile_cells[i]] = 1
+                    cls[p, tiles.cells[i]] = 1
                 continue
             nc = 0  # neighbours that can attain a per-cell minimum in this tile
             for t in range(s, e):
@@ -164,23 +274,23 @@ def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, o
                     cand[nc] = q
                     nc += 1
             for i in range(c0, c1):
-                r = tile_cells[i]
+                r = tiles.cells[i]
                 x = cxy[r, 0]
                 y = cxy[r, 1]
-                D = math.sqrt((x - ox[p]) ** 2 + (y - oy[p]) ** 2)
-                dz2 = (oz[p] - ue_h) ** 2
-                lo = max(D - rho[p], 0.0)
+                D = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
+                dz2 = (own.z[p] - ue_h) ** 2
+                lo = max(D - own.rho[p], 0.0)
                 dmin2_p = lo * lo + dz2
-                dmax2_p = (D + rho[p]) ** 2 + dz2
+                dmax2_p = (D + own.rho[p]) ** 2 + dz2
                 min_dmax = np.inf
                 min_dmin = np.inf
                 for j in range(nc):
                     q = cand[j]
-                    Dq = math.sqrt((x - qx[q]) ** 2 + (y - qy[q]) ** 2)
-                    dzq = (qz[q] - ue_h) ** 2
-                    lq = max(Dq - qrho[q], 0.0)
+                    Dq = math.sqrt((x - nbd.x[q]) ** 2 + (y - nbd.y[q]) ** 2)
+                    dzq = (nbd.z[q] - ue_h) ** 2
+                    lq = max(Dq - nbd.rho[q], 0.0)
                     min_dmin = min(min_dmin, lq * lq + dzq)
-                    min_dmax = min(min_dmax, (Dq + qrho[q]) ** 2 + dzq)
+                    min_dmax = min(min_dmax, (Dq + nbd.rho[q]) ** 2 + dzq)
                 if dmin2_p >= min_dmax * (1.0 + 1e-12) + _EPS_D2:
                     cls[p, r] = 0
                 elif dmax2_p * (1.0 + 1e-12) + _EPS_D2 <= min_dmin:
@@ -190,7 +300,17 @@ def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, o
     return cls
 
 
-def _tiles(cells: np.ndarray, size: float):
+def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, oz, rho,
+                    nb_ptr, nb_idx, qx, qy, qz, qrho):
+    """:func:`_classify_tiled_kernel` called with plain arrays (``q*``: the neighbours'
+    discs); ``_classify_tiled(cells, *stage.tiles, ...)`` unpacks a :class:`Tiles`."""
+    return _classify_tiled_kernel(Cells(cxy, np.zeros(cxy.shape[0]), float(ue_h)),
+                                  Tiles(tile_ptr, tile_cells, tile_lo, tile_hi),
+                                  Discs(ox, oy, oz, rho), Neighbours(nb_ptr, nb_idx),
+                                  Discs(qx, qy, qz, qrho))
+
+
+def _tiles(cells: np.ndarray, size: float) -> Tiles:
     """Group cell centres into square tiles of side ``size`` m: CSR pointers, cell indices,
     and each tile's bounding rectangle of centres."""
     key = np.floor(cells / size).astype(np.int64)
@@ -201,56 +321,59 @@ def _tiles(cells: np.ndarray, size: float):
     ptr = np.append(start, len(order)).astype(np.int64)
     lo = np.minimum.reduceat(cells[order], start, axis=0)
     hi = np.maximum.reduceat(cells[order], start, axis=0)
-    return ptr, order.astype(np.int64), np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+    return Tiles(ptr, order.astype(np.int64), np.ascontiguousarray(lo), np.ascontiguousarray(hi))
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _dist(evalp, u, a, x, y, ue_h, d0):
-    dx = evalp[u, a, 0] - x
-    dy = evalp[u, a, 1] - y
-    dz = evalp[u, a, 2] - ue_h
-    return max(math.sqrt(dx * dx + dy * dy + dz * dz), d0)
+def _dist(cand, u, a, x, y, ue_h):
+    """Distance (clamped to d0) from player u's candidate a to the receiver at (x, y)."""
+    dx = cand.pos[u, a, 0] - x
+    dy = cand.pos[u, a, 1] - y
+    dz = cand.pos[u, a, 2] - ue_h
+    return max(math.sqrt(dx * dx + dy * dy + dz * dz), cand.d0)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _feasible_dist_range(evalp, feas, u, x, y, ue_h, d0):
+def _feasible_dist_range(cand, u, x, y, ue_h):
     """Nearest and farthest of player u's feasible candidates from the cell (x, y)."""
     lo = np.inf
     hi = 0.0
-    for a in range(evalp.shape[1]):
-        if feas[u, a]:
-            d = _dist(evalp, u, a, x, y, ue_h, d0)
+    for a in range(cand.pos.shape[1]):
+        if cand.feas[u, a]:
+            d = _dist(cand, u, a, x, y, ue_h)
             lo = min(lo, d)
             hi = max(hi, d)
     return lo, hi
 
 
-@njit(cache=True, nogil=True)
-def _refine(p, x, y, ue_h, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx, expected, d0,
-            keep, qx, qy, qz, qrho):
-    """Exact test of a cell the ball bounds found contested for player p.
+@njit(cache=True, nogil=True, inline="always")
+def _refine(p, x, y, ue_h, cand, own, nb, nbd, expected, keep):
+    """Exact test of a cell (x, y) the ball bounds found contested for player p (``own``,
+    ``nbd``: the :class:`Discs` of the members and of the members as neighbours).
 
     Compares exact (clamped) distances, i.e. exact RSS order: returns 0 if some neighbour's
     weakest candidate is at least p's strongest (dropped), else the number of neighbours kept
-    in ``keep`` (those whose strongest candidate beats p's weakest, less those that never beat
-    the strongest floor); 0 kept means own only and is returned as -1.
+    in ``keep`` (``[P + 1, 2]`` int64 scratch: rows (neighbour, edge), those whose strongest
+    candidate beats p's weakest, less those that never beat the strongest floor); 0 kept means
+    own only and is returned as -1. Inlined into :func:`_contested` (a call per contested
+    cell with the named tuples as arguments costs ~5 % of that kernel).
     """
-    own_min, own_max = _feasible_dist_range(evalp, feas, p, x, y, ue_h, d0)
-    Dp = math.sqrt((x - ox[p]) ** 2 + (y - oy[p]) ** 2)
-    dmax2_p = (Dp + rho[p]) ** 2 + (oz[p] - ue_h) ** 2
+    own_min, own_max = _feasible_dist_range(cand, p, x, y, ue_h)
+    Dp = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
+    dmax2_p = (Dp + own.rho[p]) ** 2 + (own.z[p] - ue_h) ** 2
     n = 0
     floor_d = np.inf   # min over kept neighbours of their farthest candidate: the floor of M
     floor_q = -1
-    for t in range(nb_ptr[p], nb_ptr[p + 1]):
-        q = nb_idx[t]
-        Dq = math.sqrt((x - qx[q]) ** 2 + (y - qy[q]) ** 2)
-        lo = max(Dq - qrho[q], 0.0)
-        if not (lo * lo + (qz[q] - ue_h) ** 2 < dmax2_p * (1.0 + 1e-12) + _EPS_D2):
+    for t in range(nb.ptr[p], nb.ptr[p + 1]):
+        q = nb.idx[t]
+        Dq = math.sqrt((x - nbd.x[q]) ** 2 + (y - nbd.y[q]) ** 2)
+        lo = max(Dq - nbd.rho[q], 0.0)
+        if not (lo * lo + (nbd.z[q] - ue_h) ** 2 < dmax2_p * (1.0 + 1e-12) + _EPS_D2):
             continue  # ball bound: q never reaches p's weakest
         if expected:
-            qmin, qmax = _feasible_dist_range(evalp, feas, q, x, y, ue_h, d0)
+            qmin, qmax = _feasible_dist_range(cand, q, x, y, ue_h)
         else:
-            qmin = _dist(evalp, q, coast, x, y, ue_h, d0)
+            qmin = _dist(cand, q, cand.coast, x, y, ue_h)
             qmax = qmin
         if qmax <= own_min:
             return 0  # q's weakest >= p's strongest: max(own, M) = M for every action
@@ -269,9 +392,9 @@ def _refine(p, x, y, ue_h, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx, 
         q = keep[i, 0]
         if q != floor_q:
             if expected:
-                qmin = _feasible_dist_range(evalp, feas, q, x, y, ue_h, d0)[0]
+                qmin = _feasible_dist_range(cand, q, x, y, ue_h)[0]
             else:
-                qmin = _dist(evalp, q, coast, x, y, ue_h, d0)
+                qmin = _dist(cand, q, cand.coast, x, y, ue_h)
             if qmin >= floor_d:
                 continue
         keep[m, 0] = keep[i, 0]
@@ -281,17 +404,20 @@ def _refine(p, x, y, ue_h, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx, 
 
 
 @njit(cache=True, nogil=True)
-def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx,
-               expected, d0, qx, qy, qz, qrho):
-    """The contested cells of every player: own candidates' distances, the neighbours that
-    matter there and their candidates' distances (``expected``) or the nearest coasting
-    neighbour (``fixed``). Distances are clamped to d0; :func:`_to_rss` turns them into dBm
-    in one vectorised call (numpy's SIMD log10 is ~8x faster than a scalar loop).
+def _contested(cls, cells, cand, own, nb, nbd, expected):
+    """The contested cells of every player (``cls == 2``), as a :class:`Contested` of
+    distances: own candidates' distances, the neighbours that matter there and their
+    candidates' distances (``expected``), and ``mcoast`` (``[C]`` m), the distance of the
+    nearest coasting neighbour (``fixed``). Distances are clamped to d0; :func:`_to_rss`
+    turns them into dBm in one vectorised call (numpy's SIMD log10 is ~8x faster than a
+    scalar loop). Returns ``(contested, mcoast)``.
 
     Cells the exact test (:func:`_refine`) finds dropped or own-only are re-marked in
     ``cls`` (0 or 1), so call this before summing the own-only cells."""
+    cxy, ue_h, w = cells.xy, cells.ue_h, cells.w
+    feas = cand.feas
     P, R = cls.shape
-    A = evalp.shape[1]
+    A = cand.pos.shape[1]
     nfeas = np.zeros(P, dtype=np.int64)
     for u in range(P):
         for a in range(A):
@@ -305,8 +431,7 @@ def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, n
         for r in range(R):
             if cls[p, r] != 2:
                 continue
-            m = _refine(p, cxy[r, 0], cxy[r, 1], ue_h, evalp, feas, coast, ox, oy, oz, rho,
-                        nb_ptr, nb_idx, expected, d0, keep, qx, qy, qz, qrho)
+            m = _refine(p, cxy[r, 0], cxy[r, 1], ue_h, cand, own, nb, nbd, expected, keep)
             if m == 0:
                 cls[p, r] = 0
             elif m < 0:
@@ -333,24 +458,23 @@ def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, n
             if cls[p, r] != 2:
                 continue
             x, y = cxy[r, 0], cxy[r, 1]
-            m = _refine(p, x, y, ue_h, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, nb_idx,
-                        expected, d0, keep, qx, qy, qz, qrho)
+            m = _refine(p, x, y, ue_h, cand, own, nb, nbd, expected, keep)
             cw[c] = w[r]
             for a in range(A):
-                ownv[c, a] = _dist(evalp, p, a, x, y, ue_h, d0)
+                ownv[c, a] = _dist(cand, p, a, x, y, ue_h)
             for i in range(m):
                 q = keep[i, 0]
                 if expected:
                     for b in range(A):
                         if not feas[q, b]:
                             continue
-                        sval[s] = _dist(evalp, q, b, x, y, ue_h, d0)
+                        sval[s] = _dist(cand, q, b, x, y, ue_h)
                         snb[s] = q
                         sact[s] = b
                         sslot[s] = i
                         s += 1
                 else:
-                    v = _dist(evalp, q, coast, x, y, ue_h, d0)
+                    v = _dist(cand, q, cand.coast, x, y, ue_h)
                     if v < mcoast[c]:
                         mcoast[c] = v
                     s += 1
@@ -358,15 +482,17 @@ def _contested(cls, cxy, ue_h, w, evalp, feas, coast, ox, oy, oz, rho, nb_ptr, n
             sstart[c + 1] = s
             c += 1
     cstart[P] = c
-    return cstart, cw, ownv, mcoast, sstart, sval, snb, sact, sslot, nslot
+    idx = np.empty((C if expected else 0, A), dtype=np.int64)  # filled by _sort_supports
+    return Contested(cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx), mcoast
 
 
 @njit(cache=True, nogil=True)
-def _sort_supports(ownv, sstart, sval, snb, sact, sslot):
-    """Sort each contested cell's support by value (in place) and rank every own value in it
-    (``idx[c, a]`` = number of support points strictly below ``ownv[c, a]``)."""
+def _sort_supports(con):
+    """Sort each contested cell's support (of :class:`Contested` ``con``, values in dBm) by
+    value, in place, and rank every own value in it, filling ``con.idx`` (``idx[c, a]`` =
+    number of support points strictly below ``ownv[c, a]``)."""
+    ownv, sstart, sval, idx = con.ownv, con.sstart, con.sval, con.idx
     C, A = ownv.shape
-    idx = np.zeros((C, A), dtype=np.int64)
     gaps = np.array([57, 23, 10, 4, 1])
     kmax = 1
     for c in range(C):
@@ -378,6 +504,8 @@ def _sort_supports(ownv, sstart, sval, snb, sact, sslot):
         s0, s1 = sstart[c], sstart[c + 1]
         K = s1 - s0
         if K == 0:
+            for a in range(A):
+                idx[c, a] = 0
             continue
         for i in range(K):  # Shell sort of (key, perm), Ciura's gaps
             key[i] = sval[s0 + i]
@@ -395,7 +523,7 @@ def _sort_supports(ownv, sstart, sval, snb, sact, sslot):
                 perm[j] = pi
         for i in range(K):
             sval[s0 + i] = key[i]
-        for arr in (snb, sact, sslot):
+        for arr in (con.snb, con.sact, con.sslot):
             for i in range(K):
                 tmp[i] = arr[s0 + perm[i]]
             for i in range(K):
@@ -410,13 +538,15 @@ def _sort_supports(ownv, sstart, sval, snb, sact, sslot):
                 else:
                     hi = mid
             idx[c, a] = lo - s0
-    return idx
 
 
 @njit(cache=True, nogil=True)
-def _own_distances(cls, cxy, ue_h, evalp, feas, d0):
+def _own_distances(cls, cells, cand):
     """Distances (clamped to d0) from every player's candidates to its own-only cells, as
-    ``[n_own, A]`` rows with their player in ``owner`` (infeasible actions: d0)."""
+    ``[n_own, A]`` rows with their player in ``owner`` and cell in ``cell`` (infeasible
+    actions: d0)."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    evalp, feas, d0 = cand.pos, cand.feas, cand.d0
     P, R = cls.shape
     A = evalp.shape[1]
     n = 0
@@ -460,36 +590,37 @@ def _weighted_rows(rss, owner, cell, w, P):
 
 
 @njit(cache=True, nogil=True)
-def _contested_expectation(p, q, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx,
-                           out, cdf, part, F):
-    """out[a] += sum over p's contested cells of p(r) E[max(own[a, r], M_r)] under marginals q."""
-    A = ownv.shape[1]
-    for c in range(cstart[p], cstart[p + 1]):
-        s0, s1 = sstart[c], sstart[c + 1]
-        m = nslot[c]
-        wr = cw[c]
+def _contested_expectation(p, q, con, out, cdf, part, F):
+    """out[a] += sum over p's contested cells (:class:`Contested` ``con``, sorted) of
+    p(r) E[max(own[a, r], M_r)] under the marginals q (``[P, A]``); ``cdf``, ``part``
+    (longest support) and ``F`` (``[P + 1]``) are scratch."""
+    A = con.ownv.shape[1]
+    for c in range(con.cstart[p], con.cstart[p + 1]):
+        s0, s1 = con.sstart[c], con.sstart[c + 1]
+        m = con.nslot[c]
+        wr = con.cw[c]
         if s1 == s0:  # no neighbour reaches this cell after all: own only
             for a in range(A):
-                out[a] += wr * ownv[c, a]
+                out[a] += wr * con.ownv[c, a]
             continue
         for j in range(m):
             F[j] = 0.0
         prev = 0.0
         acc = 0.0
         for t in range(s0, s1):
-            F[sslot[t]] += q[snb[t], sact[t]]
+            F[con.sslot[t]] += q[con.snb[t], con.sact[t]]
             prod = 1.0
             for j in range(m):
                 prod *= F[j]
             cdf[t - s0] = prod
-            acc += (prod - prev) * sval[t]
+            acc += (prod - prev) * con.sval[t]
             part[t - s0] = acc
             prev = prod
         mean_max = acc
         for a in range(A):
-            i = idx[c, a]
+            i = con.idx[c, a]
             if i > 0:
-                e = ownv[c, a] * cdf[i - 1] + (mean_max - part[i - 1])
+                e = con.ownv[c, a] * cdf[i - 1] + (mean_max - part[i - 1])
             else:
                 e = mean_max
             out[a] += wr * e
@@ -514,24 +645,26 @@ def _softmax(values, feas, out):
 
 
 @njit(cache=True, nogil=True)
-def _payoffs(p, q, lin, effort, alpha_a, alpha_b, expected, nb_ptr, nb_idx, pairs, pid, ptrans,
-             cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx, cdf, part, F,
-             with_pairs, out):
-    A = lin.shape[1]
+def _payoffs(p, q, pay, nb, pairs, con, cdf, part, F, with_pairs, out):
+    """out[a] = player p's expected payoff of action a (``[A]``, up to a constant) under the
+    marginals q (``[P, A]``), from :class:`Payoff` ``pay``, :class:`Neighbours` ``nb``,
+    :class:`Pairs` ``pairs`` and :class:`Contested` ``con``; the coverage term only unless
+    ``with_pairs`` (then less the effort). ``cdf``, ``part``, ``F``: scratch of
+    :func:`_contested_expectation`."""
+    A = pay.lin.shape[1]
     cov = np.empty(A)
     for a in range(A):
-        cov[a] = lin[p, a]
-    if expected:
-        _contested_expectation(p, q, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot,
-                               idx, cov, cdf, part, F)
+        cov[a] = pay.lin[p, a]
+    if pay.expected:
+        _contested_expectation(p, q, con, cov, cdf, part, F)
     for a in range(A):
-        out[a] = alpha_a * cov[a]
+        out[a] = pay.alpha_a * cov[a]
     if with_pairs:
         pw = np.zeros(A)
-        for t in range(nb_ptr[p], nb_ptr[p + 1]):
-            j = nb_idx[t]
-            T = pairs[pid[t]]
-            if ptrans[t]:  # the stored table is psi(e_j(b), e_p(a)): read it transposed
+        for t in range(nb.ptr[p], nb.ptr[p + 1]):
+            j = nb.idx[t]
+            T = pairs.tables[pairs.pid[t]]
+            if pairs.transposed[t]:  # the stored table is psi(e_j(b), e_p(a)): read it transposed
                 for b in range(A):
                     qb = q[j, b]
                     if qb != 0.0:
@@ -544,14 +677,19 @@ def _payoffs(p, q, lin, effort, alpha_a, alpha_b, expected, nb_ptr, nb_idx, pair
                         acc += T[a, b] * q[j, b]
                     pw[a] += acc
         for a in range(A):
-            out[a] += alpha_b * pw[a] - effort[a]
+            out[a] += pay.alpha_b * pw[a] - pay.effort[a]
 
 
 @njit(cache=True, nogil=True)
-def _mean_field_kernel(lin, feas, effort, alpha_a, alpha_b, expected, nb_ptr, nb_idx, pairs,
-                       pid, ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx,
-                       tol, max_sweeps):
-    P, A = lin.shape
+def _mean_field_kernel(pay, feas, nb, pairs, con, tol, max_sweeps):
+    """The mean-field sweeps: starts from the coverage-only logit response to uniform
+    (``expected``) or coasting (``fixed``) neighbours, then updates each player in turn
+    (Gauss-Seidel) to the softmax of its expected payoffs (:func:`_payoffs`) until the largest
+    change of a probability is below ``tol`` or after ``max_sweeps`` sweeps. ``feas``:
+    ``[P, A]`` bool. Returns ``(q [P, A], sweeps, converged, E [P, A])``, E the expected
+    payoffs at the final marginals (up to a per-player constant), for diagnostics."""
+    P, A = pay.lin.shape
+    sstart = con.sstart
     maxs = 1
     for c in range(sstart.shape[0] - 1):
         if sstart[c + 1] - sstart[c] > maxs:
@@ -571,9 +709,7 @@ def _mean_field_kernel(lin, feas, effort, alpha_a, alpha_b, expected, nb_ptr, nb
     new = np.empty(A)
     q0 = np.zeros((P, A))
     for u in range(P):  # coverage only, neighbours uniform (expected) or coasting (fixed)
-        _payoffs(u, q, lin, effort, alpha_a, alpha_b, expected, nb_ptr, nb_idx, pairs, pid,
-                 ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx, cdf, part, F,
-                 False, e)
+        _payoffs(u, q, pay, nb, pairs, con, cdf, part, F, False, e)
         _softmax(e, feas[u], new)
         for a in range(A):
             q0[u, a] = new[a]
@@ -584,9 +720,7 @@ def _mean_field_kernel(lin, feas, effort, alpha_a, alpha_b, expected, nb_ptr, nb
         sweeps += 1
         delta = 0.0
         for u in range(P):
-            _payoffs(u, q, lin, effort, alpha_a, alpha_b, expected, nb_ptr, nb_idx, pairs, pid,
-                     ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx, cdf, part,
-                     F, True, e)
+            _payoffs(u, q, pay, nb, pairs, con, cdf, part, F, True, e)
             _softmax(e, feas[u], new)
             for a in range(A):
                 d = abs(new[a] - q[u, a])
@@ -599,24 +733,25 @@ def _mean_field_kernel(lin, feas, effort, alpha_a, alpha_b, expected, nb_ptr, nb
     # expected payoffs at the final marginals (up to a per-player constant), for diagnostics
     E = np.empty((P, A))
     for u in range(P):
-        _payoffs(u, q, lin, effort, alpha_a, alpha_b, expected, nb_ptr, nb_idx, pairs, pid,
-                 ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot, nslot, idx, cdf, part, F,
-                 True, e)
+        _payoffs(u, q, pay, nb, pairs, con, cdf, part, F, True, e)
         for a in range(A):
             E[u, a] = e[a]
     return q, sweeps, converged, E
 
 
 @njit(cache=True, nogil=True)
-def _fixed_coverage(lin, cstart, cw, ownv, mcoast):
+def _fixed_coverage(lin, con, mcoast):
+    """``lin`` (``[P, A]`` dBm sums) plus each contested cell's ``cw * max(own, coasting
+    neighbours)`` (:class:`Contested` ``con`` in dBm, ``mcoast`` ``[C]`` dBm): the
+    ``fixed``-mode coverage, which does not depend on the marginals."""
     P, A = lin.shape
     out = lin.copy()
     for p in range(P):
-        for c in range(cstart[p], cstart[p + 1]):
+        for c in range(con.cstart[p], con.cstart[p + 1]):
             m = mcoast[c]
             for a in range(A):
-                v = ownv[c, a]
-                out[p, a] += cw[c] * (v if v > m else m)
+                v = con.ownv[c, a]
+                out[p, a] += con.cw[c] * (v if v > m else m)
     return out
 
 
@@ -630,7 +765,7 @@ class FastStage:
     centres, radii : ``[n, 3]`` m, ``[n]`` m: a horizontal disc around each UAV's evaluated
         candidates (feasible ones and the coasting one), for the locality bounds
     cells : ``[R, 2]`` m, contiguous; weights : ``[R]``
-    tiles : the cells grouped into square tiles (:func:`_tiles`)
+    tiles : Tiles, the cells grouped into square tiles (:func:`_tiles`)
     pairs, pair_id : the pairwise RSS tables ``[U, A, A]`` dBm of every UAV pair within the
         hop limit (either way) and the id of each ordered pair's table (``-1``: none); a pair
         sits in ~|N_i| local games, so its table is computed once here
@@ -641,12 +776,12 @@ class FastStage:
     radii: np.ndarray
     cells: np.ndarray
     weights: np.ndarray
-    tiles: tuple
+    tiles: Tiles
     pairs: np.ndarray | None = None
     pair_id: np.ndarray | None = None
 
     @classmethod
-    def build(cls, tables: StageTables, share_pairs: bool = True) -> "FastStage":
+    def build(cls, tables: StageTables, share_pairs: bool = True) -> FastStage:
         evalp = tables.eval_positions
         use = tables.feasible.copy()
         use[:, tables.coast_action] = True
@@ -698,55 +833,50 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     tables, params = stage.tables, game.params
     members = game.members
     ch = tables.channel
-    nb_ptr, nb_idx = game.neighbour_lists()
-    evalp = np.ascontiguousarray(game.eval_positions)
-    feas = np.ascontiguousarray(game.feasible)
+    nb = Neighbours(*game.neighbour_lists())
+    cand = Candidates(np.ascontiguousarray(game.eval_positions),
+                      np.ascontiguousarray(game.feasible), tables.coast_action,
+                      ch.ref_distance_m)
     cen = stage.centres[members]
-    ox, oy, oz = (np.ascontiguousarray(cen[:, 0]), np.ascontiguousarray(cen[:, 1]),
-                  np.ascontiguousarray(cen[:, 2]))
-    rho = np.ascontiguousarray(stage.radii[members])
-    cells, w, h = stage.cells, stage.weights, tables.ue_height
+    own = Discs(np.ascontiguousarray(cen[:, 0]), np.ascontiguousarray(cen[:, 1]),
+                np.ascontiguousarray(cen[:, 2]), np.ascontiguousarray(stage.radii[members]))
+    cells = Cells(stage.cells, stage.weights, tables.ue_height)
     expected = params.coverage == "expected"
     if expected:  # as a neighbour, a member is its disc of candidates ...
-        qx, qy, qz, qrho = ox, oy, oz, rho
+        nbd = own
     else:  # ... or, in fixed mode, its coasting point
-        cp = evalp[:, tables.coast_action, :]
-        qx, qy, qz = (np.ascontiguousarray(cp[:, 0]), np.ascontiguousarray(cp[:, 1]),
-                      np.ascontiguousarray(cp[:, 2]))
-        qrho = np.full(len(members), 1e-9)
-    cls = _classify_tiled(cells, *stage.tiles, h, ox, oy, oz, rho, nb_ptr, nb_idx,
-                          qx, qy, qz, qrho)
-    (cstart, cw, ownv, mcoast, sstart, sval, snb, sact, sslot,
-     nslot) = _contested(cls, cells, h, w, evalp, feas, tables.coast_action, ox, oy, oz, rho,
-                         nb_ptr, nb_idx, expected, ch.ref_distance_m, qx, qy, qz, qrho)
-    d_own, owner, cell = _own_distances(cls, cells, h, evalp, feas, ch.ref_distance_m)
-    lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, w, len(members))
-    ownv = _to_rss(ownv, ch)
+        cp = cand.pos[:, tables.coast_action, :]
+        nbd = Discs(np.ascontiguousarray(cp[:, 0]), np.ascontiguousarray(cp[:, 1]),
+                    np.ascontiguousarray(cp[:, 2]), np.full(len(members), 1e-9))
+    cls = _classify_tiled_kernel(cells, stage.tiles, own, nb, nbd)
+    con, mcoast = _contested(cls, cells, cand, own, nb, nbd, expected)
+    d_own, owner, cell = _own_distances(cls, cells, cand)
+    lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, cells.w, len(members))
+    _to_rss(con.ownv, ch)  # in place, like every _to_rss below
     if expected:
-        sval = _to_rss(sval, ch)
-        idx = _sort_supports(ownv, sstart, sval, snb, sact, sslot)
+        _to_rss(con.sval, ch)
+        _sort_supports(con)
     else:
-        idx = np.zeros(ownv.shape, dtype=np.int64)
-        lin = _fixed_coverage(lin, cstart, cw, ownv, _to_rss(mcoast, ch))
+        lin = _fixed_coverage(lin, con, _to_rss(mcoast, ch))
     # pairwise tables: the stage's shared store, or one per directed edge of this game
-    E = len(nb_idx)
+    E = len(nb.idx)
     pairs = None
     if stage.pair_id is not None and E:
-        gp, gq = members[np.repeat(np.arange(len(members)), np.diff(nb_ptr))], members[nb_idx]
+        gp = members[np.repeat(np.arange(len(members)), np.diff(nb.ptr))]
+        gq = members[nb.idx]
         pid = stage.pair_id[gp, gq].astype(np.int64)
         if (pid >= 0).all():
-            pairs, ptrans = stage.pairs, gp > gq
+            pairs = Pairs(stage.pairs, pid, gp > gq)
     if pairs is None:
-        pairs = _to_rss(_pair_tables(evalp, nb_ptr, nb_idx, ch.ref_distance_m), ch)
-        pid, ptrans = np.arange(E, dtype=np.int64), np.zeros(E, dtype=bool)
+        pairs = Pairs(_to_rss(_pair_tables(cand, nb), ch), np.arange(E, dtype=np.int64),
+                      np.zeros(E, dtype=bool))
+    pay = Payoff(lin, tables.effort, float(params.alpha_a), float(params.alpha_b), expected)
     t1 = time.perf_counter()
     q, sweeps, converged, expected_payoffs = _mean_field_kernel(
-        lin, feas, tables.effort, float(params.alpha_a), float(params.alpha_b), expected,
-        nb_ptr, nb_idx, pairs, pid, ptrans, cstart, cw, ownv, sstart, sval, snb, sact, sslot,
-        nslot, idx, float(params.tol), int(params.max_sweeps))
+        pay, cand.feas, nb, pairs, con, float(params.tol), int(params.max_sweeps))
     t2 = time.perf_counter()
     return StageSolver.finish(game, q, expected_payoffs, sweeps, converged, t1 - t0, t2 - t1,
-                              n_contested=int(cstart[-1]))
+                              n_contested=int(con.cstart[-1]))
 
 
 def _to_rss(d, ch: ChannelParams) -> np.ndarray:
@@ -775,23 +905,25 @@ def _pair_distances(evalp, u, v, d0, out):
 
 
 @njit(cache=True, nogil=True)
-def _pair_tables(evalp, nb_ptr, nb_idx, d0):
-    """Distances |e_p(a) - e_q(b)| (clamped to d0) for every directed edge t = (p, q), each unordered pair
-    computed once (the table of (q, p) is the transpose)."""
+def _pair_tables(cand, nb):
+    """Distances |e_p(a) - e_q(b)| (clamped to d0) between the :class:`Candidates` of every
+    directed edge t = (p, q) of :class:`Neighbours` ``nb``, ``[E, A, A]`` m, each unordered
+    pair computed once (the table of (q, p) is the transpose)."""
+    evalp = cand.pos
     P, A = evalp.shape[0], evalp.shape[1]
-    E = nb_idx.shape[0]
+    E = nb.idx.shape[0]
     pairs = np.empty((E, A, A))
     done = np.full((P, P), -1, dtype=np.int64)
     for p in range(P):
-        for t in range(nb_ptr[p], nb_ptr[p + 1]):
-            q = nb_idx[t]
+        for t in range(nb.ptr[p], nb.ptr[p + 1]):
+            q = nb.idx[t]
             back = done[q, p]
             if back >= 0:
                 for a in range(A):
                     for b in range(A):
                         pairs[t, a, b] = pairs[back, b, a]
             else:
-                _pair_distances(evalp, p, q, d0, pairs[t])
+                _pair_distances(evalp, p, q, cand.d0, pairs[t])
             done[p, q] = t
     return pairs
 
