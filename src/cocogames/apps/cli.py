@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from cocogames.config import PRESETS, ConfigError
-from cocogames.config.sections import COVERAGE_MODES, SOLVE_MODES
+from cocogames.config.sections import COVERAGE_MODES, INFORMATION_MODES, SOLVE_MODES
 
 CONTEXT = dict(help_option_names=["-h", "--help"], max_content_width=100)
 
@@ -66,7 +66,7 @@ def main():
 
 
 def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit, coverage,
-                           solve, controller, backend):
+                           solve, controller, backend, information=None):
     from cocogames.config import Scenario, load_scenario
     scenario = load_scenario(config) if config else Scenario()
     if preset is not None:  # the new preset's own duration, UEs and start grid, unless given
@@ -77,7 +77,7 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
     for key, value in (("duration", duration), ("seed", seed), ("controller", controller),
                        ("backend", backend), ("swarm__n_uavs", uavs), ("ues__n_ues", ues),
                        ("game__hop_limit", hop_limit), ("game__coverage", coverage),
-                       ("game__solve", solve)):
+                       ("game__solve", solve), ("information__mode", information)):
         if value is not None:
             changes[key] = value
     return scenario.replace(**changes) if changes else scenario
@@ -104,12 +104,15 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
               help="Controller.")
 @click.option("--backend", type=str, cls=_LazyHelpOption, help_factory=_backend_help,
               help="Network model.")
+@click.option("--information", type=click.Choice(list(INFORMATION_MODES)),
+              help="What each UAV knows of the others: the state messages that reached it over "
+                   "the network, or the truth (the ablation).  [default: network]")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               help="Output folder.  [default: runs/<timestamp>]")
 @click.option("--force", is_flag=True, help="Overwrite the output folder if it exists.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar or table.")
 def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
-        backend, out, force, quiet):
+        backend, information, out, force, quiet):
     """Fly one scenario and write its results.
 
     With no arguments: the stationary scenario, 5 UAVs, 5 UEs, analytic network, distributed
@@ -118,8 +121,8 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
     as package.module:Class (a module in the current folder works too); config.toml records it
     that way, so the file replays.
 
-    Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png and
-    rss.png into the output folder.
+    Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png,
+    rss.png and network.png into the output folder.
     """
     from rich.console import Console
 
@@ -127,7 +130,7 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
     from cocogames.sim.simulator import Simulator
 
     scenario = _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
-                                      coverage, solve, controller, backend)
+                                      coverage, solve, controller, backend, information)
     sim = Simulator(scenario)  # plug-in names are checked here, before anything is written
     out = Path(out) if out is not None else default_output_dir()
     prepare_output_dir(out, force=force)  # refuse before spending any time
@@ -177,6 +180,11 @@ def _print_summary(console, result, out):
         ("connected pairs (final / min)",
          f"{s['final_connected_fraction']:.0%} / {s['min_connected_fraction']:.0%}"),
         ("mean UAV speed, last 5 s", f"{s['mean_speed_last_5s']:.2f} m/s"),
+        ("information", s["information"]),
+        ("state messages delivered", "-" if s["mean_delivery_ratio"] is None
+         else f"{s['mean_delivery_ratio']:.0%}"),
+        ("information age, mean / max", "-" if s["mean_info_age_s"] is None
+         else f"{s['mean_info_age_s']:.2f} / {s['max_info_age_s']:.2f} s"),
         ("mean stage time", f"{1000 * s['mean_stage_time_s']:.1f} ms"),
         ("wall time", f"{s['wall_time_s']:.1f} s"),
     ]

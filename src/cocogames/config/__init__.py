@@ -9,6 +9,7 @@ from .sections import (
                        ChannelParams,
                        DiskParams,
                        GameParams,
+                       InformationParams,
                        NetworkParams,
                        Ns3Params,
                        RoiParams,
@@ -18,5 +19,5 @@ from .sections import (
 
 __all__ = ["PRESETS", "Preset", "Scenario", "load_scenario", "scale_scenario", "scenario_to_toml",
            "ConfigError", "check", "from_dict", "suggest", "to_dict", "AdaptiveParams",
-           "ChannelParams", "DiskParams", "GameParams", "NetworkParams", "Ns3Params",
+           "ChannelParams", "DiskParams", "GameParams", "InformationParams", "NetworkParams", "Ns3Params",
            "RoiParams", "SwarmParams", "UeParams"]

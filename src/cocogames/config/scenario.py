@@ -25,6 +25,7 @@ from .sections import (
     ChannelParams,
     DiskParams,
     GameParams,
+    InformationParams,
     NetworkParams,
     Ns3Params,
     RoiParams,
@@ -112,6 +113,7 @@ class Scenario:
     channel: ChannelParams = field(default_factory=ChannelParams)
     roi: RoiParams = field(default_factory=RoiParams)
     network: NetworkParams = field(default_factory=NetworkParams)
+    information: InformationParams = field(default_factory=InformationParams)
     disk: DiskParams = field(default_factory=DiskParams)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     ns3: Ns3Params = field(default_factory=Ns3Params)
@@ -135,6 +137,11 @@ class Scenario:
         if self.swarm.spacing is None:
             object.__setattr__(self, "swarm", dataclasses.replace(self.swarm,
                                                                   spacing=preset.spacing))
+        info = self.information
+        if info.period is None or info.max_age is None:
+            object.__setattr__(self, "information", dataclasses.replace(
+                info, period=self.stage_period if info.period is None else info.period,
+                max_age=3.0 * self.stage_period if info.max_age is None else info.max_age))
         n_ues, spread = preset.ue_defaults(self.swarm.n_uavs)
         ues = {k: v for k, v in (("n_ues", n_ues), ("spread", spread),
                                  ("motion", preset.ue_motion))

@@ -14,6 +14,7 @@ from .schema import ConfigError, check, suggest
 
 __all__ = [
     "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "UE_MOTIONS",
+    "INFORMATION_MODES", "InformationParams",
     "ChannelParams", "RoiParams", "SwarmParams", "UeParams", "GameParams", "NetworkParams",
     "DiskParams", "AdaptiveParams", "Ns3Params", "DEFAULT_CHANNEL", "choice",
 ]
@@ -25,6 +26,8 @@ AVOIDANCE = ("orca", "none")
 NS3_MOTIONS = ("glide", "hold")
 #: how the UEs move: standing still, or holding then walking to goals (world.ues)
 UE_MOTIONS = ("static", "goal_walk")
+#: what a UAV knows of the others: what reached it over the network, or the truth
+INFORMATION_MODES = ("network", "perfect")
 
 
 def choice(value: str, options, key: str) -> None:
@@ -252,12 +255,45 @@ class NetworkParams:
     link_hold: seconds a link stays in the routing view after it was last heard. The default,
     6 s, is OLSR's default neighbour hold time (3 x the 2 s HELLO interval): a link survives
     a few unlucky fading draws, as it does in OLSR. 0 gives the instantaneous faded graph.
+    hop_latency: seconds a state message takes per hop (transmission and forwarding).
     """
 
     link_hold: float = 6.0
+    hop_latency: float = 0.002
 
     def __post_init__(self):
         check(self.link_hold >= 0, "network.link_hold", f"must be >= 0 s, got {self.link_hold}")
+        check(_finite(self.hop_latency) and self.hop_latency > 0, "network.hop_latency",
+              f"must be > 0 s, got {self.hop_latency}")
+
+
+@dataclass(frozen=True)
+class InformationParams:
+    """What the UAVs know of each other.
+
+    mode: "network" (each UAV decides from the state messages that reached it over the
+    network: beliefs) or "perfect" (every UAV reads every UAV's true state, the ablation);
+    period: seconds between a UAV's state messages (omitted = one stage); jitter: whether send
+    times are spread uniformly over the period (on the dt grid) or all at its start;
+    max_age: seconds after which a belief is forgotten (omitted = 3 stages);
+    loss_rate: probability that a delivered message is dropped anyway, on top of the network's
+    own losses (for loss sweeps; 0 = none).
+    """
+
+    mode: str = "network"
+    period: float | None = None
+    jitter: bool = True
+    max_age: float | None = None
+    loss_rate: float = 0.0
+
+    def __post_init__(self):
+        choice(self.mode, INFORMATION_MODES, "information.mode")
+        check(self.period is None or (_finite(self.period) and self.period > 0),
+              "information.period", f"must be > 0 s, got {self.period}")
+        check(self.max_age is None or (_finite(self.max_age) and self.max_age > 0),
+              "information.max_age", f"must be > 0 s, got {self.max_age}")
+        check(_finite(self.loss_rate) and 0.0 <= self.loss_rate <= 1.0, "information.loss_rate",
+              f"must be in [0, 1], got {self.loss_rate}")
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from cocogames.config.plugins import Registry
 
-from .base import Controller, Decision, Observation
+from .base import Controller, Decision, Knowledge, Observation
 
-__all__ = ["Controller", "Decision", "Observation", "REGISTRY", "make_controller", "register"]
+__all__ = ["Controller", "Decision", "Knowledge", "Observation", "REGISTRY", "make_controller",
+           "register"]
 
 #: the controllers; names resolve to classes with ``from_scenario`` (or factories)
 REGISTRY = Registry("controller", "scenario.controller", "cocogames.controllers", {

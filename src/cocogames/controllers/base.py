@@ -23,13 +23,39 @@ import numpy as np
 
 from cocogames.models.dynamics import predict
 from cocogames.models.roi import Roi
+from cocogames.world.beliefs import Beliefs, LocalView
 
-__all__ = ["Controller", "Decision", "Observation"]
+__all__ = ["Controller", "Decision", "Knowledge", "Observation"]
+
+
+@dataclass(frozen=True)
+class Knowledge:
+    """What each UAV knows of the others at time ``t``, from the state messages that reached it
+    (``[information] mode = "network"``).
+
+    Use :meth:`view`: ``view(i)`` is UAV i's :class:`~cocogames.world.beliefs.LocalView`
+    (itself first with its exact state, then every UAV it holds a fresh belief of, predicted to
+    ``t`` at constant velocity, with the belief's age and the links i knows of).
+    """
+
+    t: float
+    beliefs: Beliefs
+    own_pos: np.ndarray
+    own_vel: np.ndarray
+    neighbours: np.ndarray  # [n, n] bool: the UAVs each UAV hears directly (routing view)
+
+    def view(self, i: int) -> LocalView:
+        return self.beliefs.view(i, self.t, self.own_pos[i], self.own_vel[i], self.neighbours[i])
 
 
 @dataclass(frozen=True)
 class Observation:
     """What every UAV can know at the start of a stage.
+
+    With ``[information] mode = "network"`` (the default) UAV ``i`` may read only its own row
+    of ``uav_pos``, ``uav_vel`` and ``hop_counts`` (its own state and routing table), and learns
+    about the others from :meth:`view` (the messages that reached it). With ``"perfect"``,
+    every UAV reads every row (the ablation); :meth:`view` then returns the truth.
 
     Attributes
     ----------
@@ -54,10 +80,27 @@ class Observation:
     hop_counts: np.ndarray
     tau: float
     v_max: float
+    knowledge: Knowledge | None = None
 
     @property
     def n_uavs(self) -> int:
         return int(self.uav_pos.shape[0])
+
+    @property
+    def perfect(self) -> bool:
+        """Whether every UAV reads the true state of every UAV."""
+        return self.knowledge is None
+
+    def view(self, i: int) -> LocalView:
+        """UAV i's view of the swarm: itself first, then the UAVs it knows of (all of them,
+        exactly, under perfect information)."""
+        if self.knowledge is not None:
+            return self.knowledge.view(i)
+        n = self.n_uavs
+        ids = np.concatenate([[i], np.delete(np.arange(n), i)]).astype(int)
+        links = np.isfinite(self.hop_counts) & (self.hop_counts == 1)
+        links = (links | links.T)[np.ix_(ids, ids)]
+        return LocalView(ids, self.uav_pos[ids], self.uav_vel[ids], np.zeros(n), links)
 
 
 @dataclass
@@ -80,6 +123,9 @@ class Decision:
     hop_limit : int or None
         k of those neighbourhoods (``N_i = {j : hop_counts[i, j] <= k}``); None = the
         scenario's ``game.hop_limit``.
+    neighbourhoods : list of int arrays or None
+        Each UAV's neighbourhood as it used it (global ids), when the neighbourhoods were not
+        taken from one hop matrix (decisions from beliefs); overrides ``hop_counts``.
     info : dict
         Solver diagnostics for the metrics table (``sweeps``, ``converged``, ``residual``,
         ``best_response_gap``, ``coverage_time_s``, ``mean_field_time_s``); missing keys are
@@ -92,25 +138,27 @@ class Decision:
     hop_counts: np.ndarray | None = None
     hop_limit: int | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    neighbourhoods: list | None = None
 
     @classmethod
     def accelerations(cls, accel: np.ndarray, obs: Observation, *,
                       hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
-                      **info) -> Decision:
+                      neighbourhoods: list | None = None, **info) -> Decision:
         """Hold accelerations ``[n, 2]`` for the stage; planned = the unclipped prediction."""
         accel = np.asarray(accel, dtype=float)
         planned, _ = predict(obs.uav_pos, obs.uav_vel, accel, obs.tau)
-        return cls("acceleration", accel, planned, hop_counts, hop_limit, dict(info))
+        return cls("acceleration", accel, planned, hop_counts, hop_limit, dict(info),
+                   neighbourhoods)
 
     @classmethod
     def velocities(cls, vel: np.ndarray, obs: Observation, *,
                    hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
-                   **info) -> Decision:
+                   neighbourhoods: list | None = None, **info) -> Decision:
         """Hold velocities ``[n, 2]`` (clipped to ``v_max``) for the stage."""
         u = np.clip(np.asarray(vel, dtype=float), -obs.v_max, obs.v_max)
         planned = np.array(obs.uav_pos, dtype=float)
         planned[:, :2] += u * obs.tau
-        return cls("velocity", u, planned, hop_counts, hop_limit, dict(info))
+        return cls("velocity", u, planned, hop_counts, hop_limit, dict(info), neighbourhoods)
 
 
 class Controller(ABC):
@@ -133,6 +181,11 @@ class Controller(ABC):
 
     def reset(self, n_uavs: int, seed: int) -> None:
         """Called once before the first stage of a run (override to set up state)."""
+
+    def beacon_payload(self) -> np.ndarray | None:
+        """What each UAV adds to its next state message, ``[n, P]`` floats (default: nothing);
+        receivers find it in their :class:`~cocogames.world.beliefs.LocalView`."""
+        return None
 
     @abstractmethod
     def act(self, obs: Observation) -> Decision:

@@ -93,6 +93,61 @@ class CocoController(Controller):
         return obs.hop_counts
 
     def act(self, obs: Observation) -> Decision:
+        if not obs.perfect and self.game.solve == "distributed":
+            return self._act_from_beliefs(obs)
+        return self._act_perfect(obs)
+
+    # --- decisions from beliefs (network information) --------------------------------------
+
+    def local_members(self, obs: Observation, i: int):
+        """UAV i's game from its own view: ``(ids, pos, vel, hop_counts)`` of ``{i} ∪ N_i``,
+        i first. ``N_i``: the UAVs within ``hop_limit`` hops in i's routing table whose belief
+        is fresh; positions and velocities are i's predictions; hop counts among the members
+        come from the neighbour lists they sent (and i's own)."""
+        view = obs.view(i)
+        k = self.game.hop_limit
+        sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= k)   # includes i (0 hops)
+        sel = sel[np.argsort(sel != 0, kind="stable")]
+        known = hop_counts_from_links(view.links)
+        return view.ids[sel], view.pos[sel], view.vel[sel], known[np.ix_(sel, sel)]
+
+    def _act_from_beliefs(self, obs: Observation) -> Decision:
+        n = obs.n_uavs
+        t0 = time.perf_counter()
+
+        def solve(i):
+            ids, pos, vel, hops = self.local_members(obs, i)
+            tables = StageTables.build(pos, vel, obs.roi, hops, self.game,
+                                       accelerations=self.accelerations, tau=obs.tau,
+                                       v_max=obs.v_max, ue_height=self.ue_height,
+                                       channel=self.channel)
+            res = self.solver.solve(tables.local_game(np.arange(len(ids))),
+                                    self.solver.prepare(tables))
+            return ids, res
+
+        threads = self.threads if n >= self.MIN_GAMES_FOR_THREADS else 1
+        if threads > 1:
+            with ThreadPoolExecutor(threads) as pool:
+                solved = list(pool.map(solve, range(n)))
+        else:
+            solved = [solve(i) for i in range(n)]
+        actions = np.array([res.actions[0] for _, res in solved], dtype=int)
+        agree = [res.actions[1:] == actions[ids[1:]] for ids, res in solved]
+        agree = np.concatenate(agree) if agree else np.zeros(0, bool)
+        return Decision.accelerations(
+            self.accelerations[actions], obs, neighbourhoods=[ids[1:] for ids, _ in solved],
+            sweeps=max(res.sweeps for _, res in solved),
+            converged=all(res.converged for _, res in solved),
+            residual=max(res.residual for _, res in solved),
+            best_response_gap=max(res.best_response_gap for _, res in solved),
+            coverage_time_s=sum(res.build_time_s for _, res in solved),
+            mean_field_time_s=sum(res.solve_time_s for _, res in solved),
+            decision_agreement=float(agree.mean()) if len(agree) else float("nan"),
+            stage_solve_time_s=time.perf_counter() - t0)
+
+    # --- decisions from the truth (perfect information) ------------------------------------
+
+    def _act_perfect(self, obs: Observation) -> Decision:
         hop_counts = self.neighbourhood_hop_counts(obs)
         n = obs.n_uavs
         k = self.game.hop_limit
@@ -121,7 +176,9 @@ class CocoController(Controller):
             solved = map(solve, groups)
         actions = np.zeros(n, dtype=int)
         sweeps, converged, residual, gap, t_solve = 0, True, 0.0, 0.0, 0.0
+        chosen = []  # (the members' actions in each game) for the decision agreement
         for gi, res in enumerate(solved):
+            chosen.append((groups[gi], res.actions))
             t_build += res.build_time_s
             t_solve += res.solve_time_s
             if centralized:
@@ -132,10 +189,13 @@ class CocoController(Controller):
             converged = converged and res.converged
             residual = max(residual, res.residual)
             gap = max(gap, res.best_response_gap)
+        agree = np.concatenate([acts[1:] == actions[ids[1:]] for ids, acts in chosen]) \
+            if not centralized else np.zeros(0, bool)
         return Decision.accelerations(
             self.accelerations[actions], obs, hop_counts=hop_counts, hop_limit=k,
             sweeps=sweeps, converged=converged, residual=residual, best_response_gap=gap,
-            coverage_time_s=t_build, mean_field_time_s=t_solve)
+            coverage_time_s=t_build, mean_field_time_s=t_solve,
+            decision_agreement=float(agree.mean()) if len(agree) else float("nan"))
 
 
 class DiskController(CocoController):
@@ -157,3 +217,14 @@ class DiskController(CocoController):
 
     def neighbourhood_hop_counts(self, obs: Observation) -> np.ndarray:
         return disk_hop_counts(obs.uav_pos, self.radius)
+
+    def local_members(self, obs: Observation, i: int):
+        """UAV i's disk game from its own view: the UAVs it *believes* are within the radius
+        (fresh beliefs only: it knows of them only through messages that arrived), one hop
+        apart wherever their believed positions are within the radius of each other."""
+        view = obs.view(i)
+        d = np.linalg.norm(view.pos - view.pos[0], axis=1)
+        sel = np.flatnonzero(d <= self.radius)                    # includes i itself
+        sel = sel[np.argsort(sel != 0, kind="stable")]
+        return view.ids[sel], view.pos[sel], view.vel[sel], disk_hop_counts(view.pos[sel],
+                                                                            self.radius)

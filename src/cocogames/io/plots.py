@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_trajectory", "plot_rss", "draw_roi_ellipse"]
+__all__ = ["plot_trajectory", "plot_rss", "plot_network", "draw_roi_ellipse"]
 
 UAV_COLOR = "tab:red"
 UE_COLOR = "tab:blue"
@@ -87,4 +87,38 @@ def plot_rss(result, ax=None):
     ax.set_ylabel("average UE RSS (dBm)")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
+    return fig
+
+
+def plot_network(result):
+    """What the UAVs knew of each other, per stage: the delivery ratio of the state messages,
+    the age of the beliefs the decisions used (mean and max), the belief position error, and
+    the decision agreement of the distributed games. Returns the figure."""
+    import matplotlib.pyplot as plt
+    m = result.metrics
+    sc = result.scenario
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 5.6), sharex=True, constrained_layout=True)
+    (a, b), (c, d) = axes
+    a.plot(m["t"], m["delivery_ratio"], color=UAV_COLOR, lw=1.5)
+    a.set_ylim(-0.05, 1.05)
+    a.set_ylabel("delivery ratio")
+    a.set_title("messages received / sent to destinations within k hops", fontsize=8)
+    b.plot(m["t"], m["mean_info_age_s"], color=UAV_COLOR, lw=1.5, label="mean")
+    b.plot(m["t"], m["max_info_age_s"], color="0.5", lw=1, label="max")
+    b.set_ylabel("information age (s)")
+    b.legend(fontsize=8)
+    b.set_title("age of the beliefs each decision used", fontsize=8)
+    c.plot(m["t"], m["mean_belief_error_m"], color=UAV_COLOR, lw=1.5)
+    c.set_ylabel("belief error (m)")
+    c.set_title("|predicted - true position| over those beliefs", fontsize=8)
+    d.plot(m["t"], m["decision_agreement"], color=UAV_COLOR, lw=1.5)
+    d.set_ylim(-0.05, 1.05)
+    d.set_ylabel("decision agreement")
+    d.set_title("share of (i, j in N_i) where i's game chose j's executed action", fontsize=8)
+    for ax in (c, d):
+        ax.set_xlabel("time (s)")
+    for ax in axes.ravel():
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Information · {sc.information.mode} · {sc.controller} · {sc.backend} · "
+                 f"{sc.swarm.n_uavs} UAVs · seed {sc.seed}", fontsize=10)
     return fig

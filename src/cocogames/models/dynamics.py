@@ -14,6 +14,7 @@ __all__ = [
     "feasible_actions",
     "braking_point",
     "integrate_acceleration",
+    "acceleration_substeps",
     "integrate_velocity",
 ]
 
@@ -91,7 +92,8 @@ def integrate_acceleration(pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, 
                            dt: float, v_max: float) -> tuple[np.ndarray, np.ndarray, list]:
     """Integrate a zero-order-held acceleration over one stage with step ``dt``.
 
-    Semi-implicit Euler; velocity is clipped to ``v_max`` per axis after every step.
+    Trapezoidal steps: each step clips the new velocity to ``v_max`` per axis, then moves the
+    position by the mean of the old and new velocities times the step.
 
     Parameters
     ----------
@@ -114,6 +116,25 @@ def integrate_acceleration(pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, 
         v[:, :2] = v_new
         history.append(v.copy())
     return p, v, history
+
+
+def acceleration_substeps(pos: np.ndarray, vel: np.ndarray, accel: np.ndarray, tau: float,
+                          dt: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """The states at the start of every step of :func:`integrate_acceleration` (same
+    arithmetic): positions and velocities ``[steps, n, 3]``, the first being the start state."""
+    steps = max(1, int(round(tau / dt)))
+    h = tau / steps
+    p = np.array(pos, dtype=float)
+    v = np.array(vel, dtype=float)
+    a = np.asarray(accel, dtype=float)
+    ps, vs = [], []
+    for _ in range(steps):
+        ps.append(p.copy())
+        vs.append(v.copy())
+        v_new = np.clip(v[:, :2] + a * h, -v_max, v_max)
+        p[:, :2] += 0.5 * (v[:, :2] + v_new) * h
+        v[:, :2] = v_new
+    return np.array(ps), np.array(vs)
 
 
 def integrate_velocity(pos: np.ndarray, vel_cmd: np.ndarray, tau: float, v_max: float

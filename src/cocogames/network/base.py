@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cocogames.models.channel import ChannelParams
+from cocogames.config.sections import ChannelParams
+from cocogames.world.beliefs import Beacons, Deliveries
 
 __all__ = ["NetworkBackend", "NetworkState"]
 
@@ -68,6 +69,23 @@ class NetworkBackend(ABC):
         """One faded RSS draw for every UE-UAV pair, ``[m_ues, n_uavs]`` in dBm, at the current
         stage (the evaluation metric ``avg_ue_rss_faded_dbm``). Its draws come from a stream of
         their own: calling it, or not, never changes what :meth:`step` returns."""
+
+    #: whether the backend carries state messages (:meth:`send`, :meth:`receive`)
+    carries_messages: bool = False
+
+    def send(self, beacons: Beacons, hop_limit: int) -> None:
+        """Hand a round of state messages to the network: each goes to every UAV within
+        ``hop_limit`` hops of its sender in the sender's routing view, at its send time (which
+        lies in the stage after the last :meth:`step`, or before the first one)."""
+        raise NotImplementedError(f"the {self.name or type(self).__name__} backend does not "
+                                  "carry state messages")
+
+    def receive(self) -> list[tuple[Beacons, Deliveries]]:
+        """The messages delivered since the last call, per round sent: ``(round, deliveries)``
+        pairs; each delivery is reported once, with its arrival time (which may lie after the
+        current stage: the simulator then holds it until then)."""
+        raise NotImplementedError(f"the {self.name or type(self).__name__} backend does not "
+                                  "carry state messages")
 
     def close(self) -> None:
         """Release whatever the backend holds (processes, simulators)."""

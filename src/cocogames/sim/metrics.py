@@ -20,7 +20,16 @@ METRIC_COLUMNS = (
     "n_components", "connected_fraction", "mean_neighbourhood_size", "mean_hop_count",
     "sweeps", "converged", "residual", "best_response_gap",
     "stage_time_s", "coverage_time_s", "mean_field_time_s", "mean_speed",
+    "delivery_ratio", "mean_info_age_s", "max_info_age_s", "mean_belief_error_m",
+    "decision_agreement",
 )
+
+
+def perfect_information_metrics() -> dict:
+    """The information metrics under perfect information: nothing is sent (delivery ratio
+    NaN), every state is exact and current (ages and errors 0)."""
+    return {"delivery_ratio": float("nan"), "mean_info_age_s": 0.0, "max_info_age_s": 0.0,
+            "mean_belief_error_m": 0.0}
 
 
 def avg_ue_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray,

@@ -23,7 +23,7 @@ from cocogames.models.roi import Roi
 __all__ = ["RUN_FILES", "SimulationResult", "write_run", "run_is_complete", "load_run"]
 
 RUN_FILES = ("config.toml", "metrics.parquet", "trajectory.parquet", "summary.json",
-             "trajectory.png", "rss.png")
+             "trajectory.png", "rss.png", "network.png")
 
 
 @dataclass
@@ -71,6 +71,12 @@ class SimulationResult:
             "mean_stage_time_s": float(m["stage_time_s"].mean()),
             "mean_speed_last_5s": float(tail["mean_speed"].mean()),
             "all_converged": bool(m["converged"].fillna(True).astype(bool).all()),
+            "information": self.scenario.information.mode,
+            "mean_delivery_ratio": _mean(m, "delivery_ratio"),
+            "mean_info_age_s": _mean(m, "mean_info_age_s"),
+            "max_info_age_s": _max(m, "max_info_age_s"),
+            "mean_belief_error_m": _mean(m, "mean_belief_error_m"),
+            "mean_decision_agreement": _mean(m, "decision_agreement"),
             "wall_time_s": float(self.wall_time_s),
             "final_links": np.argwhere(np.triu(self.final_links)).tolist(),
         }
@@ -78,6 +84,17 @@ class SimulationResult:
     def write(self, out_dir, force: bool = False) -> Path:
         """Write the run's files into ``out_dir`` (see :func:`write_run`)."""
         return write_run(self, out_dir, force=force)
+
+
+def _mean(m, column):
+    """Mean of a metrics column over the stages where it is defined (None if never)."""
+    v = m[column].dropna() if column in m else []
+    return float(v.mean()) if len(v) else None
+
+
+def _max(m, column):
+    v = m[column].dropna() if column in m else []
+    return float(v.max()) if len(v) else None
 
 
 def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Path:
@@ -89,14 +106,15 @@ def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Pat
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cocogames.io.plots import plot_rss, plot_trajectory
+    from cocogames.io.plots import plot_network, plot_rss, plot_trajectory
 
     out = prepare_output_dir(out_dir, force=force)
     write_text(out / "config.toml", scenario_to_toml(result.scenario))
     write_parquet(out / "metrics.parquet", result.metrics)
     write_parquet(out / "trajectory.parquet", result.trajectory)
     if figures:
-        for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss)):
+        for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss),
+                           ("network.png", plot_network)):
             fig = draw(result)
             save_figure(out / name, fig)
             plt.close(fig)

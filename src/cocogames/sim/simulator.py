@@ -25,6 +25,7 @@ from cocogames.world.swarm import initial_uav_state
 from cocogames.world.ues import make_ue_motion
 
 from . import metrics as M
+from .messages import MessageLayer
 from .result import SimulationResult
 
 __all__ = ["Simulator", "simulate"]
@@ -58,6 +59,10 @@ class Simulator:
         self.links = np.zeros((scenario.swarm.n_uavs,) * 2, dtype=bool)
         #: the last stage's wall time per part, s: roi, network, controller, metrics
         self.timings: dict[str, float] = {}
+        self.messages = (MessageLayer(scenario, self.backend)
+                         if scenario.information.mode == "network" else None)
+        if self.messages is not None:  # a first round at the start state, before stage 0
+            self.messages.send_initial(self.uav_pos, self.uav_vel)
 
     @property
     def done(self) -> bool:
@@ -72,9 +77,12 @@ class Simulator:
         t1 = time.perf_counter()
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
+        knowledge = None
+        if self.messages is not None:
+            knowledge = self.messages.knowledge(self.t, net, self.uav_pos, self.uav_vel)
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
                           roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
-                          v_max=sc.swarm.v_max)
+                          v_max=sc.swarm.v_max, knowledge=knowledge)
         t2 = time.perf_counter()
         decision = self.controller.act(obs)
         t3 = time.perf_counter()
@@ -86,6 +94,9 @@ class Simulator:
         self.rois.append(roi)
         self._record_trajectory()
         if self.stage < sc.n_stages - 1:
+            if self.messages is not None:  # this stage's round, from the states along it
+                self.messages.send_stage(self.t, net, self.uav_pos, self.uav_vel, decision,
+                                         self.controller.beacon_payload())
             self._advance(decision)
         self.stage += 1
         self.t = self.stage * sc.stage_period
@@ -100,21 +111,25 @@ class Simulator:
         sc = self.scenario
         hop_counts = decision.hop_counts if decision.hop_counts is not None else net.hop_counts
         hop_limit = decision.hop_limit if decision.hop_limit is not None else sc.game.hop_limit
-        payoff = payoff_at_positions(decision.planned_pos, obs.roi,
-                                     neighbourhoods(hop_counts, hop_limit), sc.game.alpha_a,
+        used = (decision.neighbourhoods if decision.neighbourhoods is not None
+                else neighbourhoods(hop_counts, hop_limit))
+        payoff = payoff_at_positions(decision.planned_pos, obs.roi, used, sc.game.alpha_a,
                                      sc.game.alpha_b, sc.ues.height, sc.channel)
         faded = self.backend.ue_rss_faded_dbm(self.uav_pos, self.ues.pos)
+        info_metrics = (self.messages.metrics(decision, self.uav_pos, self.t)
+                        if self.messages is not None else M.perfect_information_metrics())
         row = {
+            **info_metrics,
             "t": float(self.t),
             "avg_ue_rss_dbm": M.avg_ue_rss_dbm(self.uav_pos, self.ues.pos, sc.channel),
             "avg_ue_rss_faded_dbm": M.best_rss_mean(faded),
             "mean_payoff": float(payoff.mean()),
             **M.network_metrics(net.hop_counts),
-            "mean_neighbourhood_size": M.mean_neighbourhood_size(hop_counts, hop_limit),
+            "mean_neighbourhood_size": float(np.mean([len(nb) for nb in used])),
         }
         info = decision.info
         for key in ("sweeps", "converged", "residual", "best_response_gap",
-                    "coverage_time_s", "mean_field_time_s"):
+                    "coverage_time_s", "mean_field_time_s", "decision_agreement"):
             row[key] = info.get(key, np.nan)
         row["stage_time_s"] = stage_time
         row["mean_speed"] = M.mean_speed(self.uav_vel)

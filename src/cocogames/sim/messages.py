@@ -1,0 +1,141 @@
+"""The message layer of a run with ``[information] mode = "network"``: state beacons out, the
+backend's deliveries in, every UAV's beliefs, and the information metrics.
+
+Timeline of one stage ``[t, t + tau)``: at ``t`` the backend's routing view is read, every
+message that has arrived by ``t`` updates its receiver's beliefs, beliefs older than
+``max_age`` are forgotten, and the controller decides from them. While the UAVs fly the stage,
+each sends a beacon at ``t + offset`` (offset uniform over the dt grid within the period, from
+the run's beacon stream; 0 without jitter) carrying its state at that instant, its one-hop
+neighbours in its routing view and its controller's payload; the backend routes it to every UAV
+within ``hop_limit`` hops. A message that arrives after the next decision waits for the one
+after. Before stage 0 a first round is sent from the start state, at times in ``[-tau, 0)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cocogames.config import ConfigError
+from cocogames.config.streams import BEACON_STREAM, stream
+from cocogames.controllers import Knowledge
+from cocogames.models.dynamics import acceleration_substeps
+from cocogames.world.beliefs import Beacons, Beliefs, Deliveries
+
+__all__ = ["MessageLayer"]
+
+
+class MessageLayer:
+    """Beacons, deliveries and beliefs for one run."""
+
+    def __init__(self, scenario, backend):
+        if not getattr(backend, "carries_messages", False):
+            raise ConfigError(f"information.mode: the {backend.name or type(backend).__name__}"
+                              " backend carries no state messages; use information.mode = "
+                              "\"perfect\"")
+        self.scenario = scenario
+        self.backend = backend
+        info = scenario.information
+        self.n = scenario.swarm.n_uavs
+        self.period = float(info.period)
+        self.jitter = bool(info.jitter)
+        self.loss_rate = float(info.loss_rate)
+        self.hop_limit = scenario.game.hop_limit
+        self.beliefs = Beliefs(self.n, float(info.max_age))
+        self._rng = stream(scenario.seed, BEACON_STREAM)
+        self._pending: list[tuple[Beacons, Deliveries]] = []
+        self._next_round = 0.0  # the base time of the next round
+        self._sent = 0
+        self._delivered = 0
+
+    # --- sending ------------------------------------------------------------------------------
+
+    def _offsets(self, window: float) -> np.ndarray:
+        dt = self.scenario.dt
+        if not self.jitter:
+            return np.zeros(self.n)
+        slots = max(1, int(round(min(window, self.period) / dt)))
+        return self._rng.integers(0, slots, self.n) * dt
+
+    def _send(self, send_time, pos, vel, neighbours, payload) -> None:
+        ptr = np.zeros(self.n + 1, dtype=np.int64)
+        src, idx = np.nonzero(neighbours)
+        np.cumsum(np.bincount(src, minlength=self.n), out=ptr[1:])
+        beacons = Beacons(np.arange(self.n), np.asarray(send_time, float), pos, vel, ptr,
+                          idx.astype(np.int64), payload)
+        self.backend.send(beacons, self.hop_limit)
+
+    def send_initial(self, pos, vel) -> None:
+        """The round before stage 0: the start state, sent at times in ``[-tau, 0)``."""
+        tau = self.scenario.stage_period
+        times = -tau + self._offsets(tau)
+        self._send(times, pos.copy(), vel.copy(), np.zeros((self.n, self.n), bool), None)
+
+    def send_stage(self, t: float, net, pos, vel, decision, payload) -> None:
+        """Every round whose base time falls in ``[t, t + tau)``: each UAV's state at its send
+        time along the stage the decision flies."""
+        sc = self.scenario
+        tau, dt = sc.stage_period, sc.dt
+        if decision.kind == "acceleration":
+            ps, vs = acceleration_substeps(pos, vel, decision.command, tau, dt, sc.swarm.v_max)
+        else:
+            steps = max(1, int(round(tau / dt)))
+            v = np.zeros_like(pos)
+            v[:, :2] = np.clip(decision.command, -sc.swarm.v_max, sc.swarm.v_max)
+            ps = np.array([pos + v * (s * tau / steps) for s in range(steps)])
+            vs = np.array([v] * steps)
+        neighbours = net.hop_counts == 1
+        if self._next_round < t - 1e-9:
+            self._next_round = t
+        while self._next_round < t + tau - 1e-9:
+            base = self._next_round
+            times = base + self._offsets(t + tau - base)
+            step = np.clip(np.round((times - t) / (tau / len(ps))).astype(int), 0, len(ps) - 1)
+            rows = np.arange(self.n)
+            self._send(times, ps[step, rows], vs[step, rows], neighbours, payload)
+            self._next_round += self.period
+
+    # --- receiving ----------------------------------------------------------------------------
+
+    def knowledge(self, t: float, net, pos, vel) -> Knowledge:
+        """Take in what has arrived by ``t``, forget what is too old, and return every UAV's
+        knowledge for the decision at ``t``."""
+        for beacons, got in self.backend.receive():
+            self._sent += got.sent
+            if self.loss_rate > 0 and len(got.message):  # the extra loss, drawn once per message
+                got = got.select(self._rng.random(len(got.message)) >= self.loss_rate)
+            self._delivered += len(got.message)
+            self._pending.append((beacons, got))
+        keep = []
+        for beacons, got in self._pending:
+            now = got.arrival <= t + 1e-9
+            self.beliefs.update(beacons, got.select(now))
+            if not now.all():
+                keep.append((beacons, got.select(~now)))
+        self._pending = keep
+        self.beliefs.forget(t)
+        return Knowledge(t, self.beliefs, pos.copy(), vel.copy(), net.hop_counts == 1)
+
+    # --- metrics ------------------------------------------------------------------------------
+
+    def metrics(self, decision, true_pos, t: float) -> dict:
+        """The stage's information metrics: the delivery ratio of the messages handed over since
+        the last stage, and the age and error of the beliefs the decision used (the pairs (i, j)
+        of its neighbourhoods)."""
+        ratio = self._delivered / self._sent if self._sent else float("nan")
+        self._sent = self._delivered = 0
+        ages = errors = np.zeros(0)
+        if decision.neighbourhoods is not None:
+            recv = np.concatenate([np.full(len(nb), i) for i, nb in
+                                   enumerate(decision.neighbourhoods)]).astype(np.int64) \
+                if decision.neighbourhoods else np.zeros(0, np.int64)
+            send = np.concatenate(list(decision.neighbourhoods)).astype(np.int64) \
+                if decision.neighbourhoods else np.zeros(0, np.int64)
+            rec = self.beliefs.lookup(recv, send)
+            rec = rec[rec >= 0]
+            ages = t - self.beliefs.stamp[rec]
+            believed = self.beliefs.pos[rec] + self.beliefs.vel[rec] * ages[:, None]
+            errors = np.linalg.norm(believed - true_pos[self.beliefs.keys[rec] % self.n], axis=1)
+        return {"delivery_ratio": float(ratio),
+                "mean_info_age_s": float(ages.mean()) if len(ages) else float("nan"),
+                "max_info_age_s": float(ages.max()) if len(ages) else float("nan"),
+                "mean_belief_error_m": float(errors.mean()) if len(errors) else float("nan")}
