@@ -254,9 +254,11 @@ def bench(quick, json_path, plot_path, repeats):
               help="Continue in an existing folder: skip finished runs, redo broken ones.")
 @click.option("--duration-factor", type=click.FloatRange(min=0, min_open=True), default=1.0,
               show_default=True, help="Scale the 40 s / 80 s durations (for quick checks).")
+@click.option("--information", type=click.Choice(list(INFORMATION_MODES)), default="network",
+              show_default=True, help="What each UAV knows of the others in every run.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 def reproduce(figures, trials, backend, workers, ray_address, out, resume, duration_factor,
-              quiet):
+              information, quiet):
     """Regenerate the experiments of the paper's Section V (Figs. 2-6).
 
     Every run is written under OUT/runs/<experiment>/<config>/seed-<s>/ in the format of
@@ -299,7 +301,7 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
             bar.update(task, advance=1, failed=counts["failed"])
 
         result = R.reproduce(out, chosen, trials, backend, workers, ray_address, resume,
-                             duration_factor, progress, on_plan)
+                             duration_factor, progress, on_plan, information=information)
     resumed = f" ({counts['skipped']} already complete)" if counts["skipped"] else ""
     click.echo(f"{counts['done']} runs done{resumed}, {counts['failed']} failed, "
                f"in {result.wall_time_s:.0f} s")

@@ -141,6 +141,22 @@ def evaluate_claims(summary: pd.DataFrame, runs: pd.DataFrame, ts: pd.DataFrame)
                        "verdict": "reproduced" if wins == total else
                        f"not reproduced (CoCo ahead in {wins} of {total})",
                        "evidence": "; ".join(parts)})
+    # 5. CoCo reaches a consensus formation where disk does not ("as the UAVs moved beyond
+    # each others' disk radii, the algorithm failed to reach a consensus formation")
+    parts, wins, total = [], 0, 0
+    for n in SWARM_SIZES:
+        c = get("coco", "stationary", n, 3, "speed_last_5s_mean")
+        d = get("disk", "stationary", n, 3, "speed_last_5s_mean")
+        if np.isfinite(c) and np.isfinite(d):
+            total += 1
+            wins += c < d
+            parts.append(f"n={n}: CoCo {c:.2f} vs disk {d:.2f} m/s")
+    if total:
+        claims.append({"claim": "CoCo settles into a formation where disk does not",
+                       "verdict": "reproduced" if wins == total else
+                       f"not reproduced (CoCo slower in {wins} of {total})",
+                       "evidence": "mean UAV speed over the last 5 s, stationary, "
+                                   + "; ".join(parts)})
     # 4. one stage takes < 50 ms
     coco_ts = ts[ts["controller"] == "coco"] if len(ts) else ts
     if len(coco_ts):

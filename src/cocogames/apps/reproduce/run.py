@@ -14,7 +14,7 @@ from cocogames.apps.reproduce.aggregate import evaluate_claims, load_tables, sum
 from cocogames.apps.reproduce.execute import RunOutcome, execute
 from cocogames.apps.reproduce.plan import FIGURES, parse_figures, plan_runs
 from cocogames.apps.reproduce.report import FIG3B_CASES, markdown_report, write_figures, write_index
-from cocogames.config import ChannelParams
+from cocogames.config import ChannelParams, Scenario
 from cocogames.io.files import atomic_write, prepare_output_dir, write_json, write_text
 
 __all__ = ["ReproductionResult", "reproduce"]
@@ -43,24 +43,26 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
               workers: int | None = None, ray=None, resume: bool = False,
               duration_factor: float = 1.0, progress: Callable | None = None,
               on_plan: Callable[[int], None] | None = None,
-              fig3b_cases=FIG3B_CASES) -> ReproductionResult:
+              fig3b_cases=FIG3B_CASES, information: str = "network") -> ReproductionResult:
     """Run the experiments behind ``figures`` and write runs, ``summary.csv``,
     ``claims.json``, ``summary.md``, figures and ``index.html`` under ``out``. An existing
     non-empty ``out`` needs ``resume``.
 
     ``workers``, ``ray`` and ``progress`` are those of :func:`~.execute.execute`;
-    ``on_plan`` is called with the number of planned runs before any runs.
+    ``on_plan`` is called with the number of planned runs before any runs; ``information``
+    is every run's ``[information] mode`` ("network" or "perfect").
     """
     figures = parse_figures(figures)
     root = prepare_output_dir(out, force=resume)
     start = time.perf_counter()
-    specs = plan_runs(figures, trials, backend, duration_factor)
+    base = Scenario().replace(game__threads=1, information__mode=information)
+    specs = plan_runs(figures, trials, backend, duration_factor, base)
     if on_plan:
         on_plan(len(specs))
     outcomes = execute(specs, root, workers, ray, resume, progress)
     # aggregate every finished run in the folder, so that a resume with fewer figures never
     # shrinks summary.csv, the claims or the index
-    everything = plan_runs(FIGURES, trials, backend, duration_factor)
+    everything = plan_runs(FIGURES, trials, backend, duration_factor, base)
     runs, ts = load_tables(everything, root)
     summary = summarize(runs)
     with atomic_write(root / "summary.csv") as tmp:
