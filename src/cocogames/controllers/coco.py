@@ -102,14 +102,17 @@ class CocoController(Controller):
     def local_members(self, obs: Observation, i: int):
         """UAV i's game from its own view: ``(ids, pos, vel, hop_counts)`` of ``{i} ∪ N_i``,
         i first. ``N_i``: the UAVs within ``hop_limit`` hops in i's routing table whose belief
-        is fresh; positions and velocities are i's predictions; hop counts among the members
-        come from the neighbour lists they sent (and i's own)."""
+        is fresh; positions and velocities are i's predictions; hop counts among the other
+        members come from the neighbour lists they sent (and i's own), i's own row from its
+        routing table, so that i's neighbours in the game are exactly ``N_i``."""
         view = obs.view(i)
         k = self.game.hop_limit
         sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= k)   # includes i (0 hops)
         sel = sel[np.argsort(sel != 0, kind="stable")]
-        known = hop_counts_from_links(view.links)
-        return view.ids[sel], view.pos[sel], view.vel[sel], known[np.ix_(sel, sel)]
+        ids = view.ids[sel]
+        hops = hop_counts_from_links(view.links)[np.ix_(sel, sel)]
+        hops[0, :] = hops[:, 0] = obs.hop_counts[i, ids]  # N_i: exactly the members
+        return ids, view.pos[sel], view.vel[sel], hops
 
     def _act_from_beliefs(self, obs: Observation) -> Decision:
         n = obs.n_uavs
