@@ -7,18 +7,22 @@ tests do not depend on the simulator. Every test names its oracle.
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
 
-from cocogames import Scenario
-from cocogames.config import AdaptiveParams, ConfigError
+from cocogames import Scenario, simulate
+from cocogames.config import AdaptiveParams, ChannelParams, ConfigError, InformationParams
 from cocogames.controllers import REGISTRY, make_controller
-from cocogames.controllers.adaptive import AdaptiveController, LloydController
-from cocogames.controllers.base import Observation
-from cocogames.models.coverage_control import GaussianBasis
+from cocogames.controllers.adaptive import AdaptiveController, LloydController, _edges_of_first
+from cocogames.controllers.base import Knowledge, Observation
+from cocogames.models.coverage_control import EllipseRegion, GaussianBasis, shared_edge_lengths
 from cocogames.models.dynamics import integrate_velocity
 from cocogames.models.roi import Roi
+from cocogames.sim import Simulator
+from cocogames.world.beliefs import Beacons, Beliefs, Deliveries
 
 V_MAX = 5.0
 
@@ -228,6 +232,238 @@ def test_data_window_stops_collecting():
                                     V_MAX)
     np.testing.assert_array_equal(ctrl.Lam, frozen)
     assert ctrl.data_weight(2.9) == 1.0 and ctrl.data_weight(3.0) == 0.0
+
+
+# --- information: perfect and from beliefs ----------------------------------------------------
+
+#: sha256 of the UAV and UE states (x, y, z, vx, vy) of ``Scenario(controller=..., duration=20)``
+#: with perfect information, recorded from the code before the baselines learnt to decide
+#: from beliefs; perfect information must repeat them bit for bit
+PERFECT_GOLDEN = {
+    "adaptive": "47bd0825308cc494389c36412cdcda53126853424c5dd71e079b68f30bbb66fd",
+    "lloyd": "425dcff9b125f99aca6030c83e49b6f22764a38dbb4974cdc3ade6d19e7d639f",
+}
+
+#: a channel on which every message arrives: no fading, a transmit power far above any loss here
+CLEAR = ChannelParams(fading=False, tx_power_dbm=60.0)
+#: a channel on which nothing arrives
+DEAF = ChannelParams(sensitivity_dbm=100.0)
+
+
+def _digest(traj):
+    return hashlib.sha256(traj[["x", "y", "z", "vx", "vy"]].to_numpy().tobytes()).hexdigest()
+
+
+def record(sc: Scenario):
+    """Run ``sc`` and record, per stage, the observation, every UAV's view as it stood at the
+    decision (the beliefs go on changing after it), the decision, the controller's centroids
+    and estimate before ``act``, and every payload it handed to the beacons."""
+    sim = Simulator(sc)
+    ctrl = sim.controller
+    act, payload = ctrl.act, ctrl.beacon_payload
+    rec = {"obs": [], "views": [], "dec": [], "centroids": [], "a_before": [], "sent": []}
+
+    def recorded_act(obs):
+        rec["obs"].append(obs)
+        rec["views"].append([obs.view(i) for i in range(obs.n_uavs)])
+        rec["a_before"].append(None if getattr(ctrl, "a_hat", None) is None else ctrl.a_hat.copy())
+        d = act(obs)
+        rec["dec"].append(d)
+        rec["centroids"].append(ctrl.centroids.copy())
+        return d
+
+    def recorded_payload():
+        out = payload()
+        rec["sent"].append(out)
+        return out
+
+    ctrl.act, ctrl.beacon_payload = recorded_act, recorded_payload
+    res = sim.run()
+    return ctrl, res, rec
+
+
+@pytest.mark.parametrize("name", ["adaptive", "lloyd"])
+def test_perfect_information_repeats_the_run_before_beliefs(name):
+    """Oracle: a seeded golden: the trajectory hash of the 20 s run with perfect information,
+    recorded from the code before this change."""
+    res = simulate(Scenario(controller=name, duration=20).replace(information__mode="perfect"))
+    assert _digest(res.trajectory) == PERFECT_GOLDEN[name]
+
+
+def test_lloyd_that_knows_nobody_flies_to_the_roi_centroid():
+    """Oracle: hand value: with the sensitivity at +100 dBm no message arrives, so every UAV's
+    Voronoi cell is the whole ROI and its target is the ROI's weighted centroid
+    sum_r p(r) q_r / sum_r p(r) (the ROI's own weights); the command is K (C - p) clipped to
+    v_max, and no UAV used anybody (neighbourhood size 0)."""
+    sc = Scenario(controller="lloyd", duration=4.0, channel=DEAF)
+    ctrl, res, rec = record(sc)
+    for obs, views, d, C in zip(rec["obs"], rec["views"], rec["dec"], rec["centroids"]):
+        assert all(len(v.ids) == 1 for v in views)
+        roi = obs.roi
+        centre = (roi.weights[:, None] * roi.cells).sum(axis=0) / roi.weights.sum()
+        np.testing.assert_allclose(C, np.tile(centre, (obs.n_uavs, 1)), rtol=0, atol=1e-9)
+        want = np.clip(ctrl.gain * (centre - obs.uav_pos[:, :2]), -obs.v_max, obs.v_max)
+        np.testing.assert_allclose(d.command, want, rtol=0, atol=1e-9)
+        assert all(len(nb) == 0 for nb in d.neighbourhoods)
+    assert (res.metrics["mean_neighbourhood_size"] == 0).all()
+
+
+def test_lloyd_from_beliefs_steers_to_the_centroid_of_its_own_view():
+    """Oracles: (1) brute force per UAV from its own view only: nearest-point assignment of the
+    ROI cells among ``obs.view(i).pos`` and scipy's Gaussian give its centroid, which the
+    controller steered to; (2) the all-pairs geometry: its reported neighbourhood is the ids in
+    its view whose shared edge with it (shared_edge_lengths of the view's positions, row 0) is
+    positive. The default lossy channel, so views are partial and differ."""
+    sc = Scenario(controller="lloyd", duration=15.0)
+    _, _, rec = record(sc)
+    partial = False
+    for obs, views, d, C in zip(rec["obs"], rec["views"], rec["dec"], rec["centroids"]):
+        roi = obs.roi
+        phi = true_density(roi.cells, roi)
+        region = EllipseRegion.of_roi(roi)
+        for i, view in enumerate(views):
+            partial |= 1 < len(view.ids) < obs.n_uavs
+            p = view.pos[:, :2]
+            mine = np.argmin(((roi.cells[:, None, :] - p[None]) ** 2).sum(-1), axis=1) == 0
+            if mine.any():
+                want = (roi.cells[mine] * phi[mine, None]).sum(0) / phi[mine].sum()
+                np.testing.assert_allclose(C[i], want, rtol=0, atol=1e-6)
+            nb = view.ids[shared_edge_lengths(p, region)[0] > 0]
+            assert np.array_equal(np.sort(d.neighbourhoods[i]), np.sort(nb))
+    assert partial  # the test saw a UAV that knew some but not all of the others
+
+
+def test_lloyd_with_a_clear_channel_repeats_perfect_information():
+    """Oracle: the single integrator's exact belief: with every message delivered, a belief (the
+    state at send time, predicted at the velocity held over the stage) is the true position, so
+    the decisions from beliefs repeat the perfect-information run (to rounding)."""
+    sc = Scenario(controller="lloyd", duration=20.0, channel=CLEAR)
+    a = simulate(sc).trajectory
+    b = simulate(sc.replace(information__mode="perfect")).trajectory
+    cols = ["x", "y", "vx", "vy"]
+    np.testing.assert_allclose(a[cols].to_numpy(), b[cols].to_numpy(), rtol=0, atol=1e-9)
+
+
+def test_adaptive_estimates_travel_in_the_beacons():
+    """Oracle: the message timeline: with a clear channel and no jitter every UAV sends at the
+    start of each stage, so at the next decision UAV i's view holds, for every other UAV j,
+    exactly the payload j handed to that stage's beacons, which is j's a_hat at the end of its
+    stage, i.e. the estimate j steers by now. The initial round carries none, and i's own row is
+    NaN."""
+    sc = Scenario(controller="adaptive", duration=6.0, channel=CLEAR,
+                  information=InformationParams(jitter=False))
+    _, _, rec = record(sc)
+    n = sc.swarm.n_uavs
+    assert all(v.payload is None for v in rec["views"][0])
+    for s in range(1, len(rec["obs"])):
+        sent = rec["sent"][s - 1]
+        np.testing.assert_array_equal(sent, rec["a_before"][s])
+        for view in rec["views"][s]:
+            assert len(view.ids) == n
+            assert np.isnan(view.payload[0]).all()
+            np.testing.assert_array_equal(view.payload[1:], sent[view.ids[1:]])
+
+
+def _hand_observation(pos, payload_of_1, roi):
+    """UAV 0's knowledge, made by hand: it heard UAV 1 (state and estimate) and UAV 2 (state,
+    no estimate) half a stage ago, and never UAV 3."""
+    n = len(pos)
+    vel = np.zeros_like(pos)
+    beliefs = Beliefs(n, max_age=3.0)
+    none = np.zeros(0, dtype=np.int64)
+    for j, payload in ((1, payload_of_1[None, :]), (2, None)):
+        beliefs.update(Beacons(np.array([j]), np.array([-0.5]), pos[j:j + 1], vel[j:j + 1],
+                               np.zeros(2, dtype=np.int64), none, payload),
+                       Deliveries(np.array([0]), np.array([0]), np.array([-0.4])))
+    hops = np.ones((n, n)) - np.eye(n)
+    knowledge = Knowledge(0.0, beliefs, pos.copy(), vel.copy(), hops == 1)
+    return Observation(t=0.0, uav_pos=pos, uav_vel=vel, roi=roi, hop_counts=hops, tau=1.0,
+                       v_max=V_MAX, knowledge=knowledge)
+
+
+def test_adaptive_uav_decides_from_what_reached_it():
+    """Oracle: the decentralized law's information pattern, by perturbation. UAV 0 knows UAV 1's
+    state and estimate, UAV 2's state only, and nothing of UAV 3. Its command and new estimate
+    do not change when UAV 2's and 3's true estimates or UAV 3's true position change; they do
+    change when the estimate it received from UAV 1 changes (the consensus uses it), and under
+    perfect information UAV 2's estimate matters too (so leaving it out is not vacuous)."""
+    roi = Roi.from_ue_positions(ue_positions(0), cell_size=5.0)
+    mu = roi.mean
+    pos = np.column_stack([mu + np.array([[0.0, 0], [25, 0], [-25, 0], [0, 20]]),
+                           np.full(4, 20.0)])
+    m = AdaptiveParams().basis_per_axis ** 2
+    rng = np.random.default_rng(5)
+    a0 = rng.uniform(0.05, 0.8, (4, m))
+
+    def uav0(a_hat, pos, payload_of_1, perfect=False):
+        ctrl = AdaptiveController(dt=0.1)
+        ctrl.reset(4, 0)
+        ctrl.a_hat = a_hat.copy()
+        obs = _hand_observation(pos, payload_of_1, roi)
+        if perfect:
+            obs = Observation(obs.t, obs.uav_pos, obs.uav_vel, roi, obs.hop_counts, obs.tau,
+                              obs.v_max)
+        d = ctrl.act(obs)
+        return d, ctrl.a_hat[0].copy()
+
+    d, a = uav0(a0, pos, a0[1])
+    assert set(d.neighbourhoods[0]) <= {1, 2} and 1 in d.neighbourhoods[0]
+    other = a0.copy()
+    other[2:] = rng.uniform(0.05, 0.8, (2, m))
+    moved = pos.copy()
+    moved[3, :2] += [-30.0, 10.0]
+    d2, a2 = uav0(other, moved, a0[1])
+    np.testing.assert_array_equal(d2.command[0], d.command[0])
+    np.testing.assert_array_equal(a2, a)
+    _, a3 = uav0(a0, pos, a0[1] + 0.3)
+    assert np.abs(a3 - a).max() > 1e-3
+    _, p1 = uav0(a0, pos, a0[1], perfect=True)
+    _, p2 = uav0(other, pos, a0[1], perfect=True)
+    assert np.abs(p2 - p1).max() > 1e-3
+
+
+def test_adaptive_that_hears_nobody_runs_without_consensus():
+    """Oracles: (1) the law: with nothing received the consensus sum is empty, so a deaf run
+    with consensus on is identical to one with consensus off; (2) brute force: each UAV owns the
+    whole ROI and steers to the centroid of its own estimate over all the ROI cells."""
+    sc = Scenario(controller="adaptive", duration=4.0, channel=DEAF)
+    ctrl, res, rec = record(sc)
+    off = simulate(sc.replace(adaptive__consensus=False))
+    assert res.trajectory.equals(off.trajectory)
+    for obs, C, a in zip(rec["obs"], rec["centroids"], rec["a_before"]):
+        roi = obs.roi
+        phi = GaussianBasis.for_roi(roi, ctrl.params.basis_per_axis,
+                                    ctrl.params.basis_width)(roi.cells) @ a.T    # [R, n]
+        want = (phi.T @ roi.cells) / phi.sum(axis=0)[:, None]
+        np.testing.assert_allclose(C, want, rtol=0, atol=1e-9)
+    assert (res.metrics["mean_neighbourhood_size"] == 0).all()
+
+
+def test_edges_of_one_point_are_row_zero_of_all_pairs():
+    """Oracle: shared_edge_lengths (the all-pairs geometry), row 0, on random point sets (two
+    points, collinear points, points outside the ellipse included)."""
+    roi = Roi.from_ue_positions(ue_positions(2))
+    region = EllipseRegion.of_roi(roi)
+    rng = np.random.default_rng(11)
+    sets = [rng.normal(size=(k, 2)) * [70.0, 40.0] + roi.mean for k in (1, 2, 3, 5, 8, 8)]
+    sets.append(np.column_stack([np.linspace(-50, 50, 5), np.zeros(5)]) + roi.mean)
+    for p in sets:
+        np.testing.assert_allclose(_edges_of_first(p, region),
+                                   shared_edge_lengths(p, region)[0], rtol=1e-12, atol=1e-9)
+
+
+def test_belief_runs_report_the_information_metrics():
+    """Oracle: the metrics contract: from beliefs the baselines name the pairs they used, so
+    the information metrics exist (ages within [0, max_age], errors >= 0) and the neighbourhood
+    size is at most n - 1."""
+    for name in ("adaptive", "lloyd"):
+        sc = Scenario(controller=name, duration=8.0)
+        m = simulate(sc).metrics
+        ages = m["max_info_age_s"].dropna()
+        assert len(ages) > 0 and (ages <= sc.information.max_age + 1e-9).all()
+        assert (m["mean_info_age_s"].dropna() >= 0).all()
+        assert (m["mean_belief_error_m"].dropna() >= 0).all()
+        assert m["mean_neighbourhood_size"].between(0, sc.swarm.n_uavs - 1).all()
 
 
 # --- configuration and registry --------------------------------------------------------------

@@ -35,6 +35,28 @@ Modelling choices (documented in ``docs/baselines.md``):
   adaptation law with the scenario's ``dt`` sub-steps along the positions the held velocity
   predicts (exact for the single integrator), measuring the density at each sub-step's position
   and recomputing the Voronoi partition, ``F_i`` and ``l_ij`` there.
+
+What each UAV knows (``[information] mode``):
+
+* ``"perfect"``: every UAV reads every UAV's true state and (``adaptive``) estimate; the
+  partition, ``F_i`` and ``l_ij`` come from the true positions and the consensus couples the
+  estimates of all UAVs within each sub-step (the original centralised computation of the
+  decentralized law).
+* ``"network"`` (the default): UAV ``i`` decides from :meth:`Observation.view` ``(i)`` only: its
+  own exact position and its beliefs of the UAVs it knows (predicted to now). ``lloyd``: the
+  Voronoi partition of the ROI cells from those positions, and ``i`` moves toward the centroid
+  of its own cell (a UAV that knows nobody owns the whole ROI). ``adaptive``: the same partition
+  for ``C_hat_i`` and ``F_i``, the shared edges ``l_ij`` from i's believed positions, and, in the
+  consensus term, the estimates its Voronoi neighbours sent in their beacons
+  (:meth:`AdaptiveController.beacon_payload`), held constant over the stage (zero-order hold of
+  the last received value); a neighbour whose estimate never reached i is left out of the sum.
+  Over the stage's sub-steps i predicts the others at their believed velocities. The data
+  integrals and the projection are i's own.
+
+  Each decision reports, per UAV, the ids it used (``Decision.neighbourhoods``): its Voronoi
+  neighbours among the UAVs it knows, i.e. the known UAVs whose shared edge with i inside the
+  ROI ellipse has positive length at the stage start, by i's beliefs (the UAVs that shaped its
+  cell; the others did not change its decision).
 """
 
 from __future__ import annotations
@@ -65,12 +87,105 @@ def _velocity_to(targets: np.ndarray, pos: np.ndarray, gain: float, v_max: float
     return np.clip(u, -v_max, v_max)
 
 
+def _edges_of_first(points: np.ndarray, region) -> np.ndarray:
+    """``l_0j``: the lengths of the Voronoi edges that point 0 shares with every other point
+    inside ``region``, ``[m]`` metres (0 for point 0 itself).
+
+    Row 0 of :func:`~cocogames.models.coverage_control.shared_edge_lengths` in ``O(m^2)``
+    instead of ``O(m^3)`` (the same geometry: the part of the bisector of 0 and ``j`` that is no
+    closer to any third point, clipped to the region)."""
+    p = np.asarray(points, dtype=float)[:, :2]
+    m = p.shape[0]
+    out = np.zeros(m)
+    if m < 2:
+        return out
+    J = np.arange(1, m)
+    e = p[J] - p[0]                                                   # [P, 2]
+    dist = np.hypot(e[:, 0], e[:, 1])
+    ok = dist > 1e-12
+    safe = np.where(ok, dist, 1.0)
+    mid = 0.5 * (p[0] + p[J])
+    d = np.column_stack([-e[:, 1], e[:, 0]]) / safe[:, None]          # unit, along the bisector
+    s_lo, s_hi = region.line_interval(mid, d)
+    # closer to 0 than to k:  2 (p_k - p_0) . x <= |p_k|^2 - |p_0|^2,  with x = mid + s d
+    sq = (p ** 2).sum(axis=1)
+    g = 2.0 * (p - p[0])                                              # [m, 2]
+    alpha = d @ g.T                                                   # [P, m]
+    beta = (sq - sq[0])[None, :] - mid @ g.T
+    third = np.ones((J.size, m), dtype=bool)
+    third[:, 0] = False
+    third[np.arange(J.size), J] = False
+    tiny = np.abs(alpha) < 1e-12 * np.maximum(1.0, np.abs(g).max(axis=-1))[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = beta / alpha
+    upper = np.where(third & ~tiny & (alpha > 0), bound, np.inf).min(axis=1)
+    lower = np.where(third & ~tiny & (alpha < 0), bound, -np.inf).max(axis=1)
+    blocked = (third & tiny & (beta < 0)).any(axis=1)
+    span = np.minimum(s_hi, upper) - np.maximum(s_lo, lower)
+    out[J] = np.where(ok & ~blocked & np.isfinite(span), np.maximum(span, 0.0), 0.0)
+    return out
+
+
+def _integrate_own(a_hat: np.ndarray, F: np.ndarray, Lam: np.ndarray, lam: np.ndarray,
+                   degree: np.ndarray, pull: np.ndarray, *, gamma: float, zeta: float,
+                   adapt_gain: float, a_min: float, h: float,
+                   max_substeps: int = 10_000) -> tuple[np.ndarray, np.ndarray]:
+    """Advance every UAV's own law by ``h`` s with its neighbours' estimates held:
+
+    ``a_pre_i = -F_i a_i - gamma (Lambda_i a_i - lambda_i) - zeta (d_i a_i - sum_j l_ij a_j)``
+    with ``d_i = sum_j l_ij`` (``degree``) and ``sum_j l_ij a_j`` (``pull``) over the neighbours
+    whose estimate i holds; then ``a_dot_i = Gamma (a_pre_i - I_proj a_pre_i)``.
+
+    Row i is i's own linear system ``-Gamma (A_i a - b_i)``, ``A_i = F_i + gamma Lambda_i +
+    zeta d_i I`` (symmetric positive semidefinite), integrated with explicit Euler in
+    ``ceil(h Gamma rho_i)`` sub-steps of its own, ``rho_i <= tr F_i + gamma tr Lambda_i +
+    zeta d_i`` (monotone, no overshoot), clipped to ``a_min`` after each (as
+    :func:`~cocogames.models.coverage_control.integrate_adaptation`). Vectorised over the UAVs;
+    a UAV that has taken its sub-steps stands still while the others finish.
+
+    Returns the estimates ``[n, m]`` and each UAV's number of sub-steps ``[n]``.
+    """
+    bound = np.einsum("ijj->i", F) + gamma * np.einsum("ijj->i", Lam) + zeta * degree
+    rho = adapt_gain * bound
+    steps = np.minimum(max_substeps, np.maximum(1, np.ceil(h * rho))).astype(int)
+    dh = (h / steps)[:, None]
+    a = np.maximum(np.array(a_hat, dtype=float), a_min)
+    for k in range(int(steps.max(initial=1))):
+        pre = cc.adaptation_rate_pre(a, F, Lam, lam, None, gamma, 0.0)
+        pre -= zeta * (degree[:, None] * a - pull)
+        nxt = np.maximum(a + dh * adapt_gain * cc.project_rate(a, pre, a_min), a_min)
+        a = np.where((k < steps)[:, None], nxt, a)
+    return a, steps
+
+
+def _own_cell(cells: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``[R]`` bool: the ROI cells nearest to point 0 of ``points`` (its grid Voronoi cell; ties
+    go to point 0). With one point it is every cell."""
+    return cc.voronoi_assign(cells, points) == 0
+
+
+def _centroid(cells: np.ndarray, phi: np.ndarray, area: float) -> tuple[float, np.ndarray]:
+    """Mass (m²) and centroid (``[2]`` m, NaN when the mass is 0) of cells under density
+    ``phi``."""
+    M = float(phi.sum() * area)
+    L = (cells * phi[:, None]).sum(axis=0) * area
+    C = L / M if M > 0 else np.full(2, np.nan)
+    return M, C
+
+
+def _voronoi_neighbours(view, edges: np.ndarray) -> np.ndarray:
+    """The global ids of the UAVs in ``view`` whose shared edge with i is positive."""
+    return view.ids[np.flatnonzero(edges > 0)].astype(int)
+
+
 class LloydController(Controller):
     """Move each UAV toward the centroid of its Voronoi cell under the true density.
 
     Single integrator, speed-limited: ``u_i = K (C_i - p_i)`` held for the stage and clipped to
     ``v_max`` per axis. A UAV whose grid Voronoi cell holds no ROI cell holds still (its centroid
-    is undefined; it gains cells as its neighbours move away).
+    is undefined; it gains cells as its neighbours move away). With network information UAV i's
+    cell comes from its own position and its beliefs of the UAVs it knows (the whole ROI when
+    it knows nobody).
 
     Parameters
     ----------
@@ -93,6 +208,36 @@ class LloydController(Controller):
         return cls(gain=scenario.adaptive.gain)
 
     def act(self, obs: Observation) -> Decision:
+        if not obs.perfect:
+            return self._act_from_beliefs(obs)
+        return self._act_perfect(obs)
+
+    def _act_from_beliefs(self, obs: Observation) -> Decision:
+        """Each UAV from its own view: the Voronoi partition of the ROI cells from its own
+        position and its beliefs, toward the centroid of its own cell."""
+        t0 = time.perf_counter()
+        n = obs.n_uavs
+        roi = obs.roi
+        cells = roi.cells
+        area = roi.cell_size ** 2
+        phi = _true_density(roi, cells)
+        region = cc.EllipseRegion.of_roi(roi)
+        C = np.full((n, 2), np.nan)
+        M = np.zeros(n)
+        used = []
+        for i in range(n):
+            view = obs.view(i)
+            p = np.asarray(view.pos, dtype=float)[:, :2]
+            mine = _own_cell(cells, p)
+            M[i], C[i] = _centroid(cells[mine], phi[mine], area)
+            used.append(_voronoi_neighbours(view, _edges_of_first(p, region)))
+        self.centroids, self.masses = C, M
+        pos = np.asarray(obs.uav_pos, dtype=float)[:, :2]
+        u = _velocity_to(C, pos, self.gain, obs.v_max)
+        return Decision.velocities(u, obs, neighbourhoods=used,
+                                   coverage_time_s=time.perf_counter() - t0)
+
+    def _act_perfect(self, obs: Observation) -> Decision:
         t0 = time.perf_counter()
         roi = obs.roi
         pos = np.asarray(obs.uav_pos, dtype=float)[:, :2]
@@ -126,8 +271,13 @@ class AdaptiveController(Controller):
     Lam, lam : ``[n, m, m]``, ``[n, m]`` data integrals, s
     basis : GaussianBasis of the last stage
     centroids, masses : ``[n, 2]`` m, ``[n]`` m²: ``C_hat_i``, ``M_hat_i`` the command was built on
-    edge_lengths : ``[n, n]`` m, ``l_ij`` at the stage start
-    substeps : number of explicit sub-steps the last stage's adaptation took
+    edge_lengths : ``[n, n]`` m, ``l_ij`` at the stage start (from beliefs: row i holds i's own
+        ``l_ij`` from its believed positions, 0 for the UAVs it does not know; not symmetric)
+    substeps : number of explicit sub-steps the last stage's adaptation took (from beliefs,
+        where each UAV takes its own: the largest count)
+
+    :meth:`beacon_payload` puts ``a_hat`` in every UAV's state beacons; with network
+    information each UAV's consensus uses the estimates that reached it (module docstring).
     """
 
     name = "adaptive"
@@ -168,11 +318,112 @@ class AdaptiveController(Controller):
         basis = basis if basis is not None else self.basis
         return np.einsum("...j,ij->i...", basis(q), self.a_hat)
 
+    def beacon_payload(self) -> np.ndarray | None:
+        """Every UAV's current estimate ``a_hat`` ``[n, m]`` (the value it will steer by at the
+        next stage), carried in its state beacons; None before the first stage."""
+        return None if self.a_hat is None else self.a_hat.copy()
+
     def act(self, obs: Observation) -> Decision:
-        t0 = time.perf_counter()
         n = obs.n_uavs
         if self.a_hat is None or self.a_hat.shape[0] != n:
             self.reset(n, 0)
+        if not obs.perfect:
+            return self._act_from_beliefs(obs)
+        return self._act_perfect(obs)
+
+    def _act_from_beliefs(self, obs: Observation) -> Decision:
+        """Each UAV from its own view (the module docstring): its Voronoi cell, ``F_i`` and
+        ``l_ij`` from its believed positions, consensus with the estimates its Voronoi
+        neighbours sent (held over the stage), its own data and projection."""
+        t0 = time.perf_counter()
+        n = obs.n_uavs
+        par = self.params
+        roi = obs.roi
+        cells = roi.cells
+        area = roi.cell_size ** 2
+        basis = cc.GaussianBasis.for_roi(roi, par.basis_per_axis, par.basis_width)
+        self.basis = basis
+        k_cells = basis(cells)                                        # [R, m]
+        region = cc.EllipseRegion.of_roi(roi)
+        m = k_cells.shape[1]
+        a_hat = self.a_hat
+
+        views = [obs.view(i) for i in range(n)]
+        pts = [np.asarray(v.pos, dtype=float)[:, :2] for v in views]
+        vels = [np.asarray(v.vel, dtype=float)[:, :2] for v in views]
+        # the neighbours' estimates as received (NaN rows: never received; left out)
+        held = []
+        for v in views:
+            rows = np.full((len(v.ids), m), np.nan)
+            if v.payload is not None and v.payload.shape[1] == m:
+                rows[1:] = v.payload[1:]
+            held.append(rows)
+        has_est = [np.isfinite(r).all(axis=1) for r in held]
+
+        def own_terms(i, p):
+            """F_i, M_hat_i, C_hat_i of UAV i's own cell, points ``p`` (i first)."""
+            mine = _own_cell(cells, p)
+            q, k = cells[mine], k_cells[mine]
+            phi_hat = k @ a_hat[i]
+            M_i, C_i = _centroid(q, phi_hat, area)
+            G = ((q - p[0]) * area).T @ k                             # [2, m], m³
+            F_i = G.T @ G * (par.gain / M_i) if M_i > 0 else np.zeros((m, m))
+            return F_i, M_i, C_i
+
+        # the command: toward each UAV's estimated centroid, held for the stage
+        F = np.zeros((n, m, m))
+        M_hat = np.zeros(n)
+        C_hat = np.full((n, 2), np.nan)
+        for i in range(n):
+            F[i], M_hat[i], C_hat[i] = own_terms(i, pts[i])
+        self.centroids, self.masses = C_hat, M_hat
+        pos = np.asarray(obs.uav_pos, dtype=float)[:, :2]
+        u = _velocity_to(C_hat, pos, par.gain, obs.v_max)
+
+        # the adaptation law over the stage: i's own path, the others at their believed
+        # velocities, their estimates held
+        steps = max(1, int(round(obs.tau / self.dt)))
+        h = obs.tau / steps
+        lengths = np.zeros((n, n))                                    # row i: i's own l_ij
+        used: list[np.ndarray] = []
+        substeps = np.zeros(n, dtype=int)
+        for s in range(steps):
+            degree = np.zeros(n)
+            pull = np.zeros((n, m))                                   # sum_j l_ij a_hat_j
+            for i in range(n):
+                q = pts[i] + vels[i] * (s * h)
+                q[0] = pos[i] + u[i] * (s * h)
+                if s > 0:
+                    F[i], _, _ = own_terms(i, q)
+                if par.consensus or s == 0:
+                    edges = _edges_of_first(q, region)
+                if s == 0:
+                    used.append(_voronoi_neighbours(views[i], edges))
+                    lengths[i, views[i].ids] = edges
+                if par.consensus:
+                    w = np.where(has_est[i], edges, 0.0)
+                    degree[i] = w.sum()
+                    pull[i] = w[has_est[i]] @ held[i][has_est[i]]
+            a_hat, used_steps = _integrate_own(
+                a_hat, F, self.Lam, self.lam, degree, pull, gamma=par.gamma,
+                zeta=par.zeta if par.consensus else 0.0, adapt_gain=par.adapt_gain,
+                a_min=par.a_min, h=h)
+            substeps += used_steps
+            w = self.data_weight(obs.t + s * h)
+            if w > 0:
+                q_own = pos + u * (s * h)
+                k_i = basis(q_own)                                    # [n, m]
+                phi_i = _true_density(roi, q_own)                     # [n], the measurement
+                self.Lam += h * w * k_i[:, :, None] * k_i[:, None, :]
+                self.lam += h * w * k_i * phi_i[:, None]
+        self.a_hat = a_hat
+        self.edge_lengths = lengths
+        self.substeps = int(substeps.max(initial=0))
+        return Decision.velocities(u, obs, neighbourhoods=used,
+                                   coverage_time_s=time.perf_counter() - t0)
+
+    def _act_perfect(self, obs: Observation) -> Decision:
+        t0 = time.perf_counter()
         par = self.params
         roi = obs.roi
         area = roi.cell_size ** 2
