@@ -36,6 +36,9 @@ class Knowledge:
     Use :meth:`view`: ``view(i)`` is UAV i's :class:`~cocogames.world.beliefs.LocalView`
     (itself first with its exact state, then every UAV it holds a fresh belief of, predicted to
     ``t`` at constant velocity, with the belief's age and the links i knows of).
+
+    It reads the run's live belief store: call :meth:`view` during the stage it was made for
+    (inside ``act``); a view taken later shows later beliefs.
     """
 
     t: float
