@@ -1,7 +1,8 @@
 """The NS-3 network backend (issue 3).
 
-Tests marked ``ns3`` drive a real NS-3 simulation; they run wherever the ``cocogames[ns3]`` extra
-is installed and are skipped (with the install hint) elsewhere. Run only them with
+Tests marked ``ns3`` need NS-3's bindings (all but the wire-format test drive a real NS-3
+simulation); they run wherever the ``cocogames[ns3]`` extra is installed and are skipped (with
+the install hint) elsewhere. Run only them with
 ``pytest -m ns3``. The tests without the mark need no NS-3.
 """
 
@@ -246,6 +247,151 @@ def test_chosen_timers_are_fresher_than_ns3_defaults(ns3mod):
     stock = ns3mod.staleness(8, stages=20, seed=0, warmup=20.0, **ns3mod.OLSR_DEFAULT_TIMERS)
     assert mine["mismatch"].mean() < stock["mismatch"].mean()
     assert mine["mismatch"].mean() < 0.15
+
+
+# --- state beacons as UDP datagrams ----------------------------------------------------------
+
+def beacon_round(pos: np.ndarray, times, neighbours: list, payload=None):
+    """A :class:`Beacons` round, one message per UAV, with hand-written fields."""
+    from cocogames.world.beliefs import Beacons
+    n = len(pos)
+    ptr = np.concatenate([[0], np.cumsum([len(nb) for nb in neighbours])]).astype(np.int64)
+    idx = np.concatenate([np.asarray(nb, np.int64) for nb in neighbours]) if ptr[-1] else \
+        np.zeros(0, np.int64)
+    vel = np.column_stack([np.arange(n) + 0.5, -np.arange(n) - 0.25, np.full(n, 0.125)])
+    return Beacons(np.arange(n), np.asarray(times, float), pos + [1.25, -2.5, 0.75], vel, ptr,
+                   idx, payload)
+
+
+def assert_decoded_as_sent(decoded, beacons, round_id=None):
+    """Every decoded datagram's fields equal those of the message it says it carries."""
+    for rec in decoded:
+        m = rec.message
+        if round_id is not None:
+            assert rec.round == round_id
+        assert rec.sender == beacons.sender[m] and rec.receiver != rec.sender
+        assert rec.send_time == beacons.send_time[m]
+        np.testing.assert_array_equal(rec.pos, beacons.pos[m])
+        np.testing.assert_array_equal(rec.vel, beacons.vel[m])
+        np.testing.assert_array_equal(rec.neighbours, beacons.neighbours_of(m))
+        want = np.zeros(0) if beacons.payload is None else beacons.payload[m]
+        np.testing.assert_array_equal(rec.payload, want)  # NaN == NaN here
+
+
+@pytest.mark.ns3
+def test_beacon_wire_format_round_trips(ns3mod):
+    """Oracle: the documented layout (module notes, docs/ns3.md): a little-endian header
+    <IIId6dH (round, message, sender, send time, position, velocity, neighbour count), the
+    neighbour ids as <H, a <H payload length and the <d values; decode_beacon inverts
+    encode_beacon bit for bit (NaN payload values included) and a message with k neighbours
+    and p values takes 70 + 2 k + 2 + 8 p bytes."""
+    import struct
+
+    b = beacon_round(line(3, 45.0), [0.1, 0.2, 0.3], [[1], [0, 2], []],
+                     np.array([[1.0, np.nan], [2.0, -3.5], [4.0, 5.0]]))
+    for m in range(3):
+        data = ns3mod.encode_beacon(7, b, m)
+        k = len(b.neighbours_of(m))
+        assert len(data) == 70 + 2 * k + 2 + 8 * 2
+        assert struct.unpack_from("<III", data) == (7, m, m)
+        assert_decoded_as_sent([ns3mod.decode_beacon(data, receiver=9)], b, round_id=7)
+
+
+@pytest.mark.ns3
+def test_beacons_cross_two_hops_over_olsr(ns3mod):
+    """Oracle: the hand-known topology. Three UAVs at 0, 45 and 90 m with fading off (range
+    51.4 m): 0-2 is out of range, so their beacons must be relayed by UAV 1 (OLSR, 2 hops). A
+    round sent in the stage after the first read (hop_limit 2) is delivered to all 6
+    (sender, destination) pairs, each after its send time and by the next read; sent = 6,
+    reported once; every decoded datagram equals what was sent. With hop_limit 1 the two ends do
+    not address each other (sent = 4). The round handed over before the first step is sent
+    inside the warm-up (arrivals in [-1, 0)) to the destinations in the sender's table then."""
+    pos = line(3, 45.0)
+    assert 45.0 < NO_FADING.range_m() < 90.0
+    nbs = [[1], [0, 2], [1]]
+    payload = np.array([[0.5, np.nan], [1.5, 2.5], [-3.0, 1e300]])
+    with ns3mod.Ns3Backend(3, NO_FADING, seed=0) as net:
+        assert net.carries_messages
+        early = beacon_round(pos, [-0.9, -0.6, -0.3], [[], [], []])
+        net.send(early, 2)
+        assert net.receive() == []  # nothing has run yet
+        state = net.step(pos, 0.0)
+        np.testing.assert_array_equal(state.hop_counts, [[0, 1, 2], [1, 0, 1], [2, 1, 0]])
+        [(got_round, got)] = net.receive()
+        assert got_round is early and got.sent == 6 and len(got.message) == 6
+        assert np.all((got.arrival > early.send_time[got.message]) & (got.arrival < 0.0))
+        assert_decoded_as_sent(net.last_decoded, early)
+
+        stage = beacon_round(pos, [0.0, 0.3, 0.6], nbs, payload)
+        net.send(stage, 2)
+        net.step(pos, 1.0)
+        [(got_round, got)] = net.receive()
+        assert got_round is stage and got.sent == 6
+        pairs = sorted(zip(stage.sender[got.message].tolist(), got.receiver.tolist()))
+        assert pairs == [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]
+        assert np.all((got.arrival > stage.send_time[got.message]) & (got.arrival <= 1.0))
+        assert_decoded_as_sent(net.last_decoded, stage)
+        relayed = [r for r in net.last_decoded if abs(r.sender - r.receiver) == 2]
+        assert len(relayed) == 2
+        assert net.receive() == []  # each delivery and the sent count are reported once
+
+        net.send(beacon_round(pos, [1.1, 1.2, 1.3], nbs, payload), 1)
+        net.step(pos, 2.0)
+        [(_, got)] = net.receive()
+        assert got.sent == 4 and len(got.message) == 4
+        assert net.send_refusals == 0 and net.stray_datagrams == 0
+
+
+@pytest.mark.ns3
+def test_same_seed_same_deliveries(ns3mod):
+    """Oracle: determinism (SPEC §7). Five UAVs drifting apart with fading on: two backends
+    with one seed deliver the same messages to the same receivers at the same times, bit for
+    bit, round after round."""
+    channel = ChannelParams()
+    rng = np.random.default_rng(11)
+    start = np.column_stack([rng.uniform(0, 60, (5, 2)), np.full(5, 20.0)])
+    drift = rng.normal(0, 6.0, (5, 3)) * [1, 1, 0]
+
+    def run():
+        out = []
+        with ns3mod.Ns3Backend(5, channel, seed=3) as net:
+            for k in range(4):
+                pos = start + k * drift
+                net.step(pos, float(k))
+                for _, got in net.receive():
+                    out.append((got.message, got.receiver, got.arrival, got.sent))
+                net.send(beacon_round(pos, k + np.array([0.0, 0.0, 0.1, 0.5, 0.9]),
+                                      [[] for _ in range(5)]), 2)
+        return out
+
+    first, again = run(), run()
+    assert len(first) == len(again) == 3 and sum(len(x[0]) for x in first) > 0
+    for a, b in zip(first, again):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.ns3
+def test_short_run_with_network_information(ns3mod):
+    """Oracles: the metric definitions (cocogames.sim.messages, metrics). A 3 s default run over
+    NS-3 in the default network-information mode reports a delivery ratio in (0, 1] at every
+    stage and finite information ages (under 2 stages: the beacons are sent every stage); the
+    same run with information.mode = "perfect" works and reports what perfect information
+    means (ratio NaN, ages 0)."""
+    from cocogames import simulate
+    from cocogames.config import InformationParams
+
+    sc = Scenario(backend="ns3", duration=3.0)
+    assert sc.information.mode == "network"
+    metrics = simulate(sc).metrics
+    assert len(metrics) == sc.n_stages
+    ratio, age = metrics["delivery_ratio"].to_numpy(), metrics["mean_info_age_s"].to_numpy()
+    assert np.all((ratio > 0) & (ratio <= 1)), ratio
+    assert np.all(np.isfinite(age)) and np.all((age >= 0) & (age < 2 * sc.stage_period)), age
+    perfect = simulate(Scenario(backend="ns3", duration=3.0,
+                                information=InformationParams(mode="perfect"))).metrics
+    assert len(perfect) == sc.n_stages
+    assert perfect["delivery_ratio"].isna().all() and (perfect["mean_info_age_s"] == 0).all()
 
 
 # --- a whole run (needs the lead's simulate + CLI, in main) ----------------------------------

@@ -29,6 +29,38 @@ the set of pairs that can hear each other. The faded UE metric (:meth:`Ns3Backen
 comes from that second chain too, so evaluating metrics never perturbs the random stream the
 packets are faded with (a run's routing does not depend on what is measured).
 
+State messages (``carries_messages``; :meth:`Ns3Backend.send`, :meth:`Ns3Backend.receive`) are
+real UDP datagrams. Every UAV has one UDP socket bound to port :data:`BEACON_PORT` (9999). A
+round's message ``m`` is scheduled at NS-3 time ``warmup + send_time[m]`` (no earlier than NS-3's
+present) and sent by its sender's socket as one unicast datagram to each destination's IPv4
+address; OLSR routes it hop by hop, and collisions, 802.11 retries and queueing are NS-3's own.
+The destinations are the UAVs within ``hop_limit`` hops of the sender in the OLSR tables read by
+the last :meth:`Ns3Backend.step` (the routing view the controller saw; a destination whose route
+is gone when the message is sent is refused by the socket: counted as sent, never delivered,
+:attr:`Ns3Backend.send_refusals`). A round handed over before the first step (the simulator's
+round at ``[-tau, 0)``) is sent inside the warm-up, and its destinations are read from the
+sender's own OLSR table when each message is sent. ``sent`` = the (message, destination) pairs
+addressed. ARP caches are filled statically at build (``NeighborCacheHelper``): the swarm's
+addresses are fixed, and otherwise the first beacon to every new next hop waits for an ARP
+exchange whose request is a broadcast (no 802.11 retries): one lost to a collision (UAVs that
+share a send slot transmit in the same nanosecond) or a fade holds the beacons queued behind
+it for a whole second (``ArpCache::WaitReplyTimeout``), three drop them (measured in default
+runs: latencies up to 3 s, a delivery ratio lower by up to 7 points).
+
+Wire format of one beacon, little-endian (``struct``; :func:`encode_beacon`,
+:func:`decode_beacon`)::
+
+    <I round id     <I message index in the round     <I sender id     <d send time (stage s)
+    <6d position (m) and velocity (m/s)     <H k = neighbour count     k x <H neighbour ids
+    <H p = payload length     p x <d payload values
+
+70 + 2 k + 2 + 8 p bytes (5 UAVs, no payload: at most 80 bytes). The receive side runs in C++
+(compiled once per process by cppyy): each socket's receive callback records the receiving node,
+``Simulator::Now()`` and the bytes; :meth:`Ns3Backend.receive` decodes them after
+``Simulator::Run``. A delivery's arrival time is that reception time (the instant the datagram
+reached the destination's UDP socket) minus ``warmup``, i.e. a stage time; never later than the
+step that ran.
+
 NS-3 has one global simulator per process, so only one :class:`Ns3Backend` is open at a time:
 :meth:`Ns3Backend.close` destroys the simulator, after which a new backend can be built; building
 one while another is still open closes the old one (with a ``RuntimeWarning``).
@@ -41,19 +73,23 @@ is passed on.
 from __future__ import annotations
 
 import os
+import struct
 import sys
 import tempfile
 import time
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 
 from cocogames.config.sections import DEFAULT_CHANNEL, ChannelParams, Ns3Params
 from cocogames.models.graph import hop_counts_from_links
+from cocogames.world.beliefs import Beacons, Deliveries
 
 from .base import NetworkBackend, NetworkState
 
-__all__ = ["Ns3Backend", "import_ns", "staleness", "OLSR_DEFAULT_TIMERS", "MOTIONS"]
+__all__ = ["Ns3Backend", "import_ns", "staleness", "OLSR_DEFAULT_TIMERS", "MOTIONS",
+           "BEACON_PORT", "DecodedBeacon", "encode_beacon", "decode_beacon"]
 
 #: NS-3's (and RFC 3626's) OLSR defaults, for comparison: HELLO every 2 s, TC every 5 s.
 OLSR_DEFAULT_TIMERS = {"hello_interval": 2.0, "tc_interval": 5.0}
@@ -118,6 +154,183 @@ def _default(name: str):
     return getattr(Ns3Params(), name)
 
 
+# --- state beacons on the wire ---------------------------------------------------------------
+
+#: the UDP port every UAV's beacon socket is bound to (and sends to)
+BEACON_PORT = 9999
+
+#: a round is forgotten this long (NS-3 s) after its last send: far longer than any datagram
+#: can live in NS-3's queues (802.11 MAC queue 0.5 s, ARP 3 x 1 s)
+_ROUND_HOLD_S = 10.0
+
+_HEAD = struct.Struct("<IIId6dH")  # round, message, sender, send time, pos + vel, neighbours
+_COUNT = struct.Struct("<H")
+_MAX_DATAGRAM = 65_507  # the largest UDP payload over IPv4
+
+
+class DecodedBeacon(NamedTuple):
+    """One received datagram, decoded: the wire fields plus who got it and when (stage time, s)."""
+
+    round: int
+    message: int
+    sender: int
+    send_time: float
+    pos: np.ndarray
+    vel: np.ndarray
+    neighbours: np.ndarray
+    payload: np.ndarray
+    receiver: int
+    arrival: float
+
+
+def encode_beacon(round_id: int, beacons: Beacons, m: int) -> bytes:
+    """Message ``m`` of round ``round_id`` as the UDP payload (layout: the module notes).
+
+    Raises
+    ------
+    ValueError
+        When the message does not fit in one UDP datagram (65,507 bytes).
+    """
+    nb = np.asarray(beacons.neighbours_of(m), dtype="<u2")
+    values = (np.zeros(0, "<f8") if beacons.payload is None
+              else np.asarray(beacons.payload[m], dtype="<f8").ravel())
+    state = np.concatenate([np.asarray(beacons.pos[m], float), np.asarray(beacons.vel[m], float)])
+    data = b"".join([_HEAD.pack(round_id, m, int(beacons.sender[m]),
+                                float(beacons.send_time[m]), *state, len(nb)),
+                     nb.tobytes(), _COUNT.pack(len(values)), values.tobytes()])
+    if len(data) > _MAX_DATAGRAM:
+        raise ValueError(f"a beacon of {len(data)} bytes does not fit in one UDP datagram")
+    return data
+
+
+def decode_beacon(data: bytes, receiver: int = -1, arrival: float = float("nan")
+                  ) -> DecodedBeacon:
+    """The inverse of :func:`encode_beacon` (``receiver`` and ``arrival`` are passed through)."""
+    head = _HEAD.unpack_from(data, 0)
+    k, at = head[10], _HEAD.size
+    neighbours = np.frombuffer(data, "<u2", k, at).astype(np.int64)
+    at += 2 * k
+    (p,) = _COUNT.unpack_from(data, at)
+    at += _COUNT.size
+    payload = np.frombuffer(data, "<f8", p, at).astype(float)
+    if at + 8 * p != len(data):
+        raise ValueError(f"malformed beacon: {len(data)} bytes, expected {at + 8 * p}")
+    state = np.array(head[4:10], dtype=float)
+    return DecodedBeacon(head[0], head[1], head[2], head[3], state[:3], state[3:], neighbours,
+                         payload, int(receiver), float(arrival))
+
+
+# The packet path in C++ (compiled once per process by cppyy): a receive callback on every
+# beacon socket that records (node id, NS-3 time, bytes) of each datagram, and the scheduled
+# sends. Calling into Python from inside Simulator::Run is avoided: the C++ side only buffers.
+_CARRIER_CPP = r"""
+namespace cocogames_ns3 {
+using namespace ns3;
+
+class Carrier {
+ public:
+  uint16_t port = 9999;
+  // the datagrams received since the last Clear(): node id, NS-3 time (s), bytes [end[k-1], end[k])
+  std::vector<uint32_t> rxNode;
+  std::vector<double> rxTime;
+  std::vector<uint32_t> rxEnd{0};
+  std::vector<uint8_t> rxBytes;
+  // per round: (message, destination) pairs addressed, messages whose send time has come
+  std::vector<uint64_t> sent;
+  std::vector<uint32_t> fired;
+  // datagrams the sender's socket refused (no route to the destination when sent)
+  uint64_t refused = 0;
+
+  uint32_t NewRound() {
+    sent.push_back(0);
+    fired.push_back(0);
+    return static_cast<uint32_t>(sent.size() - 1);
+  }
+
+  void Listen(Ptr<Socket> socket) {
+    socket->SetRecvCallback(MakeCallback(&Carrier::OnRecv, this));
+  }
+
+  void OnRecv(Ptr<Socket> socket) {
+    Ptr<Packet> packet;
+    Address from;
+    while ((packet = socket->RecvFrom(from))) {
+      uint32_t size = packet->GetSize();
+      size_t at = rxBytes.size();
+      rxBytes.resize(at + size);
+      packet->CopyData(rxBytes.data() + at, size);
+      rxNode.push_back(socket->GetNode()->GetId());
+      rxTime.push_back(Simulator::Now().GetSeconds());
+      rxEnd.push_back(static_cast<uint32_t>(rxBytes.size()));
+    }
+  }
+
+  void Clear() {
+    rxNode.clear();
+    rxTime.clear();
+    rxEnd.assign(1, 0);
+    rxBytes.clear();
+  }
+
+  // one datagram per destination address, sent by the socket when the event fires
+  void Send(Ptr<Socket> socket, double delay, const std::string& data,
+            const std::vector<uint32_t>& dst, uint32_t round) {
+    Simulator::Schedule(Seconds(delay), &Carrier::Fire, this, socket, Wrap(data), dst, round);
+  }
+
+  // the destinations are read from the sender's OLSR table when the event fires
+  void SendByTable(Ptr<Socket> socket, double delay, const std::string& data,
+                   Ptr<olsr::RoutingProtocol> olsr, uint32_t hopLimit, uint32_t round) {
+    Simulator::Schedule(Seconds(delay), &Carrier::FireByTable, this, socket, Wrap(data), olsr,
+                        hopLimit, round);
+  }
+
+ private:
+  static Ptr<Packet> Wrap(const std::string& data) {
+    return Create<Packet>(reinterpret_cast<const uint8_t*>(data.data()),
+                          static_cast<uint32_t>(data.size()));
+  }
+
+  void Fire(Ptr<Socket> socket, Ptr<Packet> packet, std::vector<uint32_t> dst, uint32_t round) {
+    for (uint32_t a : dst) {
+      if (socket->SendTo(packet->Copy(), 0, InetSocketAddress(Ipv4Address(a), port)) < 0) {
+        ++refused;
+      }
+    }
+    sent[round] += dst.size();
+    fired[round] += 1;
+  }
+
+  void FireByTable(Ptr<Socket> socket, Ptr<Packet> packet, Ptr<olsr::RoutingProtocol> olsr,
+                   uint32_t hopLimit, uint32_t round) {
+    std::vector<uint32_t> dst;
+    for (const auto& entry : olsr->GetRoutingTableEntries()) {
+      if (entry.distance <= hopLimit) {
+        dst.push_back(entry.destAddr.Get());
+      }
+    }
+    Fire(socket, packet, dst, round);
+  }
+};
+}  // namespace cocogames_ns3
+"""
+
+
+def _carrier_class():
+    """The C++ ``cocogames_ns3::Carrier`` class (defined on first use)."""
+    gbl = ns.cppyy.gbl
+    if not hasattr(gbl, "cocogames_ns3"):
+        ns.cppyy.cppdef(_CARRIER_CPP)
+    return gbl.cocogames_ns3.Carrier
+
+
+def _vector(vec, dtype, count: int) -> np.ndarray:
+    """A copy of the first ``count`` elements of a C++ ``std::vector`` as a numpy array."""
+    if count == 0:
+        return np.zeros(0, dtype)
+    return np.frombuffer(vec.data(), dtype=dtype, count=count).copy()
+
+
 class Ns3Backend(NetworkBackend):
     """UAV network simulated by NS-3 (802.11a ad-hoc, log-distance + Gaussian fading, OLSR).
 
@@ -145,11 +358,13 @@ class Ns3Backend(NetworkBackend):
     -----
     Every random stream is assigned explicitly (``AssignStreams``) after the global stream
     counter is reset, so a second backend built in the same process with the same seed repeats
-    the first one exactly.
+    the first one exactly, state messages included: they are UDP datagrams between one socket
+    per UAV (:meth:`send`, :meth:`receive`; wire format and timing in the module notes).
     """
 
     name = "ns3"
     options_section = "ns3"
+    carries_messages = True
 
     def __init__(self, n_uavs: int, channel: ChannelParams = DEFAULT_CHANNEL, seed: int = 0,
                  stage_period: float = 1.0,
@@ -253,6 +468,9 @@ class Ns3Backend(NetworkBackend):
         addresses = ns.Ipv4AddressHelper()
         addresses.SetBase(ns.Ipv4Address("10.1.0.0"), ns.Ipv4Mask("255.255.0.0"))
         interfaces = addresses.Assign(self._devices)
+        # static ARP: every UAV knows every other's MAC address (the swarm's addresses are fixed),
+        # so no beacon waits on an ARP exchange (see the module notes)
+        ns.NeighborCacheHelper().PopulateNeighborCache(interfaces)
 
         # the evaluation chain: same models and constants, its own random stream
         self._eval_loss = self._loss_chain()
@@ -272,6 +490,38 @@ class Ns3Backend(NetworkBackend):
         self._index_of = {interfaces.GetAddress(i).Get(): i for i in range(n)}
         self._probe_a = ns.CreateObject[ns.ConstantPositionMobilityModel]()
         self._probe_b = ns.CreateObject[ns.ConstantPositionMobilityModel]()
+        self._hop_counts: np.ndarray | None = None  # the last step's OLSR view
+
+        # the message layer: one UDP socket per UAV on BEACON_PORT, receptions buffered in C++
+        self._carrier = _carrier_class()()
+        self._carrier.port = BEACON_PORT
+        udp = ns.TypeId.LookupByName("ns3::UdpSocketFactory")
+        self._sockets = []
+        for i in range(n):
+            sock = ns.Socket.CreateSocket(self._nodes.Get(i), udp)
+            local = ns.InetSocketAddress(ns.Ipv4Address.GetAny(), BEACON_PORT)
+            if sock.Bind(local.ConvertTo()) != 0:
+                raise RuntimeError(f"NS-3 could not bind UAV {i}'s UDP socket to port "
+                                   f"{BEACON_PORT}")
+            self._carrier.Listen(sock)
+            self._sockets.append(sock)
+        self._address = np.array([interfaces.GetAddress(i).Get() for i in range(n)],
+                                 dtype=np.uint32)
+        self._uav_of_node = {self._nodes.Get(i).GetId(): i for i in range(n)}
+        self._u32 = ns.cppyy.gbl.std.vector["uint32_t"]
+        self._rounds: dict[int, dict] = {}  # round id -> its beacons and what is reported
+        #: the datagrams the last :meth:`receive` decoded, in arrival order
+        self.last_decoded: list[DecodedBeacon] = []
+        #: datagrams received for rounds no longer held (none expected; see _ROUND_HOLD_S)
+        self.stray_datagrams = 0
+
+    @property
+    def send_refusals(self) -> int:
+        """Datagrams the senders' sockets refused so far: no OLSR route to the destination at
+        the send time (the destination was within ``hop_limit`` in the last step's tables).
+        They count as sent and are never delivered."""
+        carrier = getattr(self, "_carrier", None)
+        return int(carrier.refused) if carrier is not None else self._refused_at_close
 
     # --- the interface ---------------------------------------------------------------------
 
@@ -326,7 +576,103 @@ class Ns3Backend(NetworkBackend):
             ns.Simulator.Stop(ns.Seconds(target - now))
             ns.Simulator.Run()
         self.last_run_wall_s = time.perf_counter() - start
-        return NetworkState(hop_counts=self.olsr_hop_counts(), links=self.link_graph(pos))
+        self._hop_counts = self.olsr_hop_counts()
+        return NetworkState(hop_counts=self._hop_counts.copy(), links=self.link_graph(pos))
+
+    # --- state messages --------------------------------------------------------------------
+
+    def send(self, beacons: Beacons, hop_limit: int) -> None:
+        """Schedule a round of beacons as UDP datagrams, one per (message, destination).
+
+        Message ``m`` is encoded (:func:`encode_beacon`) and sent by its sender's socket at NS-3
+        time ``warmup + send_time[m]`` (no earlier than NS-3's present) to the port
+        :data:`BEACON_PORT` of every UAV within ``hop_limit`` hops of the sender: in the OLSR
+        tables of the last :meth:`step`, or, for a round handed over before the first step
+        (the simulator's round at ``[-tau, 0)``, sent inside the warm-up), in the sender's own
+        OLSR table read when the message is sent. OLSR routes each datagram; 802.11 collisions,
+        retries, queues and ARP are NS-3's.
+        """
+        self._check_open()
+        hop_limit = int(hop_limit)
+        if hop_limit < 1:
+            raise ValueError(f"hop_limit must be >= 1, got {hop_limit}")
+        round_id = int(self._carrier.NewRound())
+        now = ns.Simulator.Now().GetSeconds()
+        sender = np.asarray(beacons.sender, dtype=np.int64)
+        times = np.asarray(beacons.send_time, dtype=float)
+        if len(sender) and (sender.min() < 0 or sender.max() >= self.n_uavs):
+            raise ValueError(f"beacon senders must be UAV indices 0..{self.n_uavs - 1}")
+        view = self._hop_counts
+        for m, (s, at) in enumerate(zip(sender, times)):
+            data = encode_beacon(round_id, beacons, m)
+            delay = max(0.0, self.warmup + float(at) - now)
+            if view is None:
+                self._carrier.SendByTable(self._sockets[s], delay, data, self._olsr[s],
+                                          hop_limit, round_id)
+            else:
+                dest = np.flatnonzero(view[s] <= hop_limit)
+                dest = dest[dest != s]
+                self._carrier.Send(self._sockets[s], delay, data,
+                                   self._u32(self._address[dest].tolist()), round_id)
+        last = max(now, self.warmup + float(times.max())) if len(times) else now
+        self._rounds[round_id] = {"beacons": beacons, "count": len(sender),
+                                  "reported": False, "last_send": last}
+
+    def receive(self) -> list[tuple[Beacons, Deliveries]]:
+        """The datagrams received since the last call, decoded, per round.
+
+        Returns
+        -------
+        list of (Beacons, Deliveries)
+            One pair per round with something new to report, in the order the rounds were sent:
+            the round's :class:`Beacons` as handed to :meth:`send` and the messages received
+            since the last call (``message`` = the index decoded from the datagram, ``receiver``
+            = the UAV whose socket got it, ``arrival`` = NS-3's clock in the receive callback,
+            as stage time). ``sent`` (the round's (message, destination) pairs) is reported
+            once, by the first call after the round's last message was sent; 0 otherwise.
+            The decoded datagrams are kept in :attr:`last_decoded`.
+        """
+        self._check_open()
+        c = self._carrier
+        k = int(c.rxNode.size())
+        nodes = _vector(c.rxNode, np.uint32, k)
+        when = _vector(c.rxTime, np.float64, k)
+        ends = _vector(c.rxEnd, np.uint32, k + 1)
+        raw = _vector(c.rxBytes, np.uint8, int(ends[-1])).tobytes() if k else b""
+        c.Clear()
+        got: dict[int, list] = {}
+        decoded = []
+        for j in range(k):
+            rec = decode_beacon(raw[ends[j]:ends[j + 1]], self._uav_of_node[int(nodes[j])],
+                                float(when[j]) - self.warmup)
+            entry = self._rounds.get(rec.round)
+            if entry is None:
+                self.stray_datagrams += 1
+                continue
+            if not (0 <= rec.message < entry["count"]
+                    and rec.sender == int(entry["beacons"].sender[rec.message])):
+                raise RuntimeError(f"datagram of round {rec.round} does not match what was "
+                                   f"sent (message {rec.message}, sender {rec.sender})")
+            decoded.append(rec)
+            got.setdefault(rec.round, []).append(rec)
+        self.last_decoded = decoded
+        now = ns.Simulator.Now().GetSeconds()
+        out = []
+        for round_id in list(self._rounds):
+            entry = self._rounds[round_id]
+            sent = 0
+            if not entry["reported"] and int(c.fired[round_id]) >= entry["count"]:
+                entry["reported"] = True
+                sent = int(c.sent[round_id])
+            recs = got.get(round_id, [])
+            if recs or sent:
+                out.append((entry["beacons"], Deliveries(
+                    np.array([r.message for r in recs], dtype=np.int64),
+                    np.array([r.receiver for r in recs], dtype=np.int64),
+                    np.array([r.arrival for r in recs], dtype=float), sent)))
+            if entry["reported"] and now > entry["last_send"] + _ROUND_HOLD_S:
+                del self._rounds[round_id]
+        return out
 
     def olsr_hop_counts(self) -> np.ndarray:
         """Every UAV's current OLSR routing table as a hop matrix.
@@ -426,10 +772,13 @@ class Ns3Backend(NetworkBackend):
             return
         self._closed = True
         for name in ("_olsr", "_mobility", "_probe_a", "_probe_b", "_eval_loss", "_link_loss", "_loss",
-                     "_chan", "_devices", "_nodes"):
+                     "_chan", "_devices", "_nodes", "_sockets", "_rounds"):
             if hasattr(self, name):
                 delattr(self, name)
-        ns.Simulator.Destroy()
+        ns.Simulator.Destroy()  # disposes the sockets and drops pending sends ...
+        if hasattr(self, "_carrier"):  # ... which point at the carrier: it goes last
+            self._refused_at_close = int(self._carrier.refused)
+            del self._carrier
         if _ACTIVE is self:
             _ACTIVE = None
 
