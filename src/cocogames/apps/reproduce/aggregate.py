@@ -143,20 +143,28 @@ def evaluate_claims(summary: pd.DataFrame, runs: pd.DataFrame, ts: pd.DataFrame)
                        "evidence": "; ".join(parts)})
     # 5. CoCo reaches a consensus formation where disk does not ("as the UAVs moved beyond
     # each others' disk radii, the algorithm failed to reach a consensus formation")
-    parts, wins, total = [], 0, 0
-    for n in SWARM_SIZES:
-        c = get("coco", "stationary", n, 3, "speed_last_5s_mean")
-        d = get("disk", "stationary", n, 3, "speed_last_5s_mean")
-        if np.isfinite(c) and np.isfinite(d):
-            total += 1
-            wins += c < d
-            parts.append(f"n={n}: CoCo {c:.2f} vs disk {d:.2f} m/s")
+    parts, more, strong, total = [], 0, 0, 0
+    if len(runs):
+        stat = runs[(runs["preset"] == "stationary") & (runs["hop_limit"] == 3)]
+        for n in SWARM_SIZES:
+            c = stat[(stat["controller"] == "coco") & (stat["n_uavs"] == n)]["mean_speed_last_5s"]
+            d = stat[(stat["controller"] == "disk") & (stat["n_uavs"] == n)]["mean_speed_last_5s"]
+            if len(c) and len(d):
+                rc, rd = float((c < 0.5).mean()), float((d < 0.5).mean())
+                total += 1
+                more += rc > rd
+                strong += rc >= 0.8 and rc - rd >= 0.2
+                parts.append(f"n={n}: at rest CoCo {rc:.0%} vs disk {rd:.0%} (speed "
+                             f"{c.mean():.2f} vs {d.mean():.2f} m/s)")
     if total:
+        verdict = ("reproduced" if strong == total else
+                   "partly reproduced (CoCo at rest more often, but not reliably)"
+                   if more == total else f"not reproduced (CoCo at rest more often in {more} "
+                   f"of {total})")
         claims.append({"claim": "CoCo settles into a formation where disk does not",
-                       "verdict": "reproduced" if wins == total else
-                       f"not reproduced (CoCo slower in {wins} of {total})",
-                       "evidence": "mean UAV speed over the last 5 s, stationary, "
-                                   + "; ".join(parts)})
+                       "verdict": verdict,
+                       "evidence": "stationary runs at rest (speed < 0.5 m/s over the last "
+                                   "5 s), " + "; ".join(parts)})
     # 4. one stage takes < 50 ms
     coco_ts = ts[ts["controller"] == "coco"] if len(ts) else ts
     if len(coco_ts):
