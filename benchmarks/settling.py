@@ -2,8 +2,9 @@
 
     python benchmarks/settling.py --seeds 20 --out docs/settling.md
 
-Compares the default (fixed coverage, braking point, 0.02 dB rest tie-break, 6 s link hold), the
-`expected` coverage mode with the same settling, and the paper's plain myopic game.
+Compares the default (network information; fixed coverage, braking point, 0.02 dB rest
+tie-break, 6 s link hold), the same with perfect information, the `expected` coverage mode, and
+the paper's plain myopic game.
 """
 
 from __future__ import annotations
@@ -17,10 +18,13 @@ import numpy as np
 from cocogames import Scenario, simulate
 
 CONFIGS = {
-    "default (fixed, braking, rest 0.02 dB, hold 6 s)": {},
-    "expected coverage, same settling": {"game__coverage": "expected"},
-    "paper's plain game (fixed, no settling, no hold)": {
-        "game__settle": "none", "game__rest_tolerance_db": 0.0, "network__link_hold": 0.0},
+    "default (network information; fixed, braking, rest 0.02 dB, hold 6 s)": {},
+    "perfect information, same game": {"information__mode": "perfect"},
+    "expected coverage, perfect information": {"game__coverage": "expected",
+                                               "information__mode": "perfect"},
+    "paper's plain game (perfect information, no settling, no hold)": {
+        "game__settle": "none", "game__rest_tolerance_db": 0.0, "network__link_hold": 0.0,
+        "information__mode": "perfect"},
 }
 
 
