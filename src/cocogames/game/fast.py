@@ -646,7 +646,7 @@ class FastStage:
     pair_id: np.ndarray | None = None
 
     @classmethod
-    def build(cls, tables: StageTables, share_pairs: bool = True) -> "FastStage":
+    def build(cls, tables: StageTables, share_pairs: bool = True) -> FastStage:
         evalp = tables.eval_positions
         use = tables.feasible.copy()
         use[:, tables.coast_action] = True
