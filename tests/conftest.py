@@ -34,3 +34,53 @@ def still_module(tmp_path):
         (tmp_path / f"{name}.py").write_text(STILL_MODULE)
         return tmp_path
     return write
+
+
+# --- the run report and the browser tests (issue 14)
+
+@pytest.fixture(scope="session")
+def default_run_dir(tmp_path_factory):
+    """The default scenario (seed 0, 40 s) written as `coco run` writes it."""
+    from cocogames import Scenario, simulate
+    out = tmp_path_factory.mktemp("default-run") / "run"
+    simulate(Scenario()).write(out)
+    return out
+
+
+def _find_chromium():
+    import os
+    import shutil
+    given = os.environ.get("COCO_CHROMIUM")
+    if given:
+        return given
+    for name in ("chromium", "chromium-browser", "chromium-headless-shell", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless Chromium driven by Playwright. Skipped (with how to install it) when there
+    is none, unless COCO_BROWSER_TESTS=required (as in .ci/run), where a missing browser
+    fails. Module-scoped, so that Playwright's event loop is gone before other modules run."""
+    import os
+    required = os.environ.get("COCO_BROWSER_TESTS", "").lower() == "required"
+
+    def missing(msg):
+        if required:
+            pytest.fail(f"{msg} (COCO_BROWSER_TESTS=required)")
+        pytest.skip(msg)
+
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        missing("browser tests need playwright: pip install -e '.[test]'")
+    exe = _find_chromium()
+    if exe is None:
+        missing("browser tests need Chromium: apt-get install chromium (Debian/Ubuntu), or "
+                "set COCO_CHROMIUM to a Chromium binary")
+    with sync_playwright() as pw:
+        chromium = pw.chromium.launch(executable_path=exe, args=["--no-sandbox"])
+        yield chromium
+        chromium.close()

@@ -108,8 +108,11 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
               help="Output folder.  [default: runs/<timestamp>]")
 @click.option("--force", is_flag=True, help="Overwrite the output folder if it exists.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar or table.")
+@click.option("--animate", is_flag=True,
+              help="Also write trajectory.mp4 (one frame per stage, 5 stages per second of "
+                   "video; trajectory.gif where ffmpeg cannot run).")
 def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
-        backend, out, force, quiet):
+        backend, out, force, quiet, animate):
     """Fly one scenario and write its results.
 
     With no arguments: the stationary scenario, 5 UAVs, 5 UEs, analytic network, distributed
@@ -118,8 +121,8 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
     as package.module:Class (a module in the current folder works too); config.toml records it
     that way, so the file replays.
 
-    Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png and
-    rss.png into the output folder.
+    Writes config.toml, metrics.parquet, trajectory.parquet, links.parquet, summary.json,
+    trajectory.png, rss.png and report.html (open it in a browser) into the output folder.
     """
     from rich.console import Console
 
@@ -134,6 +137,9 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
     console = Console(stderr=True, quiet=quiet)
     result = _run_with_progress(sim, console, quiet)
     result.write(out, force=True)
+    if animate:  # --- issue 14: the video, then the report again so that it links the video
+        from cocogames.apps.media import animate_with_progress
+        animate_with_progress(result, out, console, quiet)
     if not quiet:
         _print_summary(Console(), result, out)
     else:
@@ -183,7 +189,21 @@ def _print_summary(console, result, out):
     for k, v in rows:
         table.add_row(k, v)
     console.print(table)
-    console.print(f"Results in [bold]{out}[/bold]")
+    console.print(f"Results in [bold]{out}[/bold] (open report.html)")
+
+
+# --- issue 14: coco report
+@main.command(context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--animate", is_flag=True, help="Also write trajectory.mp4 (GIF without ffmpeg).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def report(run_dir, animate, quiet):
+    """Rebuild RUN_DIR/report.html (and with --animate the video) from a run folder's files."""
+    from rich.console import Console
+
+    from cocogames.apps.media import rebuild_report
+    click.echo(rebuild_report(run_dir, animate, Console(stderr=True, quiet=quiet), quiet))
+# ---
 
 
 @main.command(context_settings=CONTEXT)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_trajectory", "plot_rss", "draw_roi_ellipse"]
+__all__ = ["plot_trajectory", "plot_rss", "draw_roi_ellipse", "controller_label",
+           "routing_links_at"]
 
 UAV_COLOR = "tab:red"
 UE_COLOR = "tab:blue"
@@ -28,9 +29,34 @@ def draw_roi_ellipse(ax, roi, **kwargs):
     ax.add_patch(Ellipse(tuple(roi.mean), 2 * a, 2 * b, angle=angle, **style))
 
 
-def plot_trajectory(result, ax=None):
-    """UAV and UE trajectories, the ROI ellipse, and the final communication topology
-    (the counterpart of the paper's Fig. 4). Returns the figure."""
+def controller_label(scenario) -> str:
+    """The controller as figure titles name it: ``coco k = 3`` for the game with its hop limit,
+    ``disk (60 m)`` for the disk baseline, the bare name for controllers without a k
+    (``adaptive``, ``lloyd``, a user's)."""
+    name = scenario.controller
+    if name == "coco":
+        solve = " centralized" if scenario.game.solve == "centralized" else ""
+        return f"coco{solve} k = {scenario.game.hop_limit}"
+    if name == "disk":
+        return f"disk ({scenario.disk.radius:g} m)"
+    return name
+
+
+def routing_links_at(result, t: float):
+    """The routing view's one-hop links at time ``t`` as ``[L, 2]`` pairs, and whether they
+    are that (True) or, for a run without ``links.parquet``, the instantaneous faded links of
+    the last stage (False)."""
+    links = getattr(result, "links", None)
+    if links is not None:
+        sel = links[np.isclose(links["t"], t)]
+        return sel[["i", "j"]].to_numpy(dtype=int), True
+    return np.argwhere(np.triu(result.final_links, k=1)), False
+
+
+def plot_trajectory(result, ax=None, ids: bool | None = None):
+    """UAV and UE trajectories, the ROI ellipse, and the final communication topology of the
+    routing view the metrics use (the counterpart of the paper's Fig. 4). ``ids``: label the
+    UAVs with their ids (default: up to 60 UAVs). Returns the figure."""
     if ax is None:
         fig, ax = _figure()
     else:
@@ -38,36 +64,48 @@ def plot_trajectory(result, ax=None):
     traj = result.trajectory
     uav = traj[traj["kind"] == "uav"]
     ue = traj[traj["kind"] == "ue"]
-    t_end = traj["t"].max()
+    t_start, t_end = traj["t"].min(), traj["t"].max()
     if len(result.rois) > 1 and not np.allclose(result.rois[0].mean, result.rois[-1].mean):
-        draw_roi_ellipse(ax, result.rois[0], ls="--", lw=1.0, alpha=0.6)
-    draw_roi_ellipse(ax, result.rois[-1], label="ROI (95% ellipse)")
+        draw_roi_ellipse(ax, result.rois[0], ls="--", lw=1.0, alpha=0.6, label="ROI at t = 0")
+    draw_roi_ellipse(ax, result.rois[-1], label="ROI at the end (95% ellipse)")
+    walked = False
     for _, g in ue.groupby("id"):
         moved = np.hypot(g["x"].iloc[-1] - g["x"].iloc[0], g["y"].iloc[-1] - g["y"].iloc[0])
         if moved > 1.0:
-            ax.plot(g["x"], g["y"], color=UE_COLOR, lw=1.0, alpha=0.6)
-            ax.plot(g["x"].iloc[0], g["y"].iloc[0], "s", color=UE_COLOR, ms=5, mfc="none")
+            ax.plot(g["x"], g["y"], color=UE_COLOR, lw=1.0, alpha=0.6,
+                    label=None if walked else "UE path")
+            ax.plot(g["x"].iloc[0], g["y"].iloc[0], "s", color=UE_COLOR, ms=5, mfc="none",
+                    label=None if walked else "UE start")
+            walked = True
     last_ue = ue[ue["t"] == t_end]
     ax.plot(last_ue["x"], last_ue["y"], "o", color=UE_COLOR, ms=5, label="UE (final)")
     last = uav[uav["t"] == t_end].sort_values("id")
+    first = uav[uav["t"] == t_start].sort_values("id")
     xy = last[["x", "y"]].to_numpy()
-    links = result.final_links
-    for i in range(len(xy)):
-        for j in range(i + 1, len(xy)):
-            if links[i, j]:
-                ax.plot(*xy[[i, j]].T, color=UAV_COLOR, ls=":", lw=1.0, alpha=0.8)
-    for _, g in uav.groupby("id"):
-        ax.plot(g["x"], g["y"], color=UAV_COLOR, lw=1.2, alpha=0.8)
-    ax.plot(xy[:, 0], xy[:, 1], "^", color=UAV_COLOR, ms=8, label="UAV (final)")
-    ax.plot([], [], color=UAV_COLOR, ls=":", label="UAV-UAV link (final)")
+    pairs, routing = routing_links_at(result, t_end)
+    for i, j in pairs:
+        ax.plot(*xy[[i, j]].T, color=UAV_COLOR, ls=":", lw=1.0, alpha=0.8)
+    for n, (_, g) in enumerate(uav.groupby("id")):
+        ax.plot(g["x"], g["y"], color=UAV_COLOR, lw=1.2, alpha=0.8,
+                label="UAV path" if n == 0 else None)
+    ax.plot(first["x"], first["y"], "^", color=UAV_COLOR, ms=6, mfc="none", alpha=0.7,
+            label="UAV start")
+    ax.plot(xy[:, 0], xy[:, 1], "^", color=UAV_COLOR, ms=8, label="UAV (final, id)")
+    if ids if ids is not None else len(xy) <= 60:
+        for uid, (x, y) in zip(last["id"], xy):
+            ax.annotate(str(uid), (x, y), xytext=(4, 4), textcoords="offset points",
+                        fontsize=8, color="#7a1010")
+    link_label = (f"routing links at t = {t_end:g} s (hop count 1, as the metrics use)"
+                  if routing else "instantaneous links at the end (faded, no hold)")
+    ax.plot([], [], color=UAV_COLOR, ls=":", label=link_label)
     sc = result.scenario
-    ax.set_title(f"{sc.controller} · {sc.preset} · {sc.swarm.n_uavs} UAVs · "
-                 f"k={sc.game.hop_limit} · seed {sc.seed}")
+    ax.set_title(f"{controller_label(sc)} · {sc.preset} · {sc.swarm.n_uavs} UAVs · "
+                 f"seed {sc.seed}")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="best", fontsize=7)
     return fig
 
 

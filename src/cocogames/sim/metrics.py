@@ -6,13 +6,14 @@ Pure functions of one stage's state; the simulator assembles one row per stage.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from cocogames.models.channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
 
 __all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "best_rss_mean", "network_metrics",
-           "mean_neighbourhood_size", "mean_speed"]
+           "mean_neighbourhood_size", "mean_speed", "one_hop_pairs", "links_frame"]
 
 #: the columns of ``metrics.parquet``, in order
 METRIC_COLUMNS = (
@@ -71,3 +72,20 @@ def mean_neighbourhood_size(hop_counts: np.ndarray, hop_limit: int) -> float:
 def mean_speed(uav_vel: np.ndarray) -> float:
     """Mean horizontal speed of the UAVs, m/s."""
     return float(np.linalg.norm(np.asarray(uav_vel)[:, :2], axis=1).mean())
+
+
+def one_hop_pairs(hop_counts: np.ndarray) -> np.ndarray:
+    """The routing view's links: pairs ``i < j`` where either routing table has the other one
+    hop away, ``[L, 2]`` int32 (the links behind ``connected_fraction`` and the neighbourhoods)."""
+    one = np.asarray(hop_counts, dtype=float) == 1
+    return np.argwhere(np.triu(one | one.T, k=1)).astype(np.int32)
+
+
+def links_frame(t, pairs_per_stage) -> pd.DataFrame:
+    """``links.parquet``: one row ``(t, i, j)`` per routing-view link per stage."""
+    t = np.asarray(t, dtype=float)
+    counts = [len(p) for p in pairs_per_stage]
+    pairs = (np.concatenate(pairs_per_stage) if counts and sum(counts)
+             else np.zeros((0, 2), dtype=np.int32))
+    return pd.DataFrame({"t": np.repeat(t[:len(counts)], counts),
+                         "i": pairs[:, 0].astype(np.int32), "j": pairs[:, 1].astype(np.int32)})

@@ -1,6 +1,6 @@
 """A finished run (:class:`SimulationResult`) and its files: ``config.toml``,
-``metrics.parquet``, ``trajectory.parquet``,
-``summary.json``, ``trajectory.png`` and ``rss.png``; each written atomically."""
+``metrics.parquet``, ``trajectory.parquet``, ``links.parquet``,
+``summary.json``, ``trajectory.png``, ``rss.png`` and ``report.html``; each written atomically."""
 
 from __future__ import annotations
 
@@ -24,6 +24,10 @@ __all__ = ["RUN_FILES", "SimulationResult", "write_run", "run_is_complete", "loa
 
 RUN_FILES = ("config.toml", "metrics.parquet", "trajectory.parquet", "summary.json",
              "trajectory.png", "rss.png")
+# --- run report (issue 14): the routing links and the page; figures=False runs skip the page
+RUN_FILES += ("links.parquet", "report.html")
+_FIGURE_FILES = ("trajectory.png", "rss.png", "report.html")
+# ---
 
 
 @dataclass
@@ -35,9 +39,11 @@ class SimulationResult:
     scenario : Scenario
     metrics : pandas.DataFrame, one row per stage, columns :data:`cocogames.sim.metrics.METRIC_COLUMNS`
     trajectory : pandas.DataFrame, one row per agent per stage: ``t, kind, id, x, y, z, vx, vy``
-    final_links : ``[n, n]`` bool, the last stage's one-hop links
+    final_links : ``[n, n]`` bool, the last stage's instantaneous one-hop links
     rois : list of Roi, one per stage
     wall_time_s : float
+    links : pandas.DataFrame or None, the routing view's one-hop links of every stage:
+        ``t, i, j`` with ``i < j`` (``links.parquet``; what the connectivity metrics use)
     """
 
     scenario: Scenario
@@ -46,6 +52,7 @@ class SimulationResult:
     final_links: np.ndarray
     rois: list = field(repr=False)
     wall_time_s: float = 0.0
+    links: pd.DataFrame | None = None
 
     def summary(self) -> dict:
         """The headline numbers of the run (what ``summary.json`` holds)."""
@@ -80,10 +87,12 @@ class SimulationResult:
         return write_run(self, out_dir, force=force)
 
 
-def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Path:
+def write_run(result, out_dir, force: bool = False, figures: bool = True,
+              plotly_js: str | None = None) -> Path:
     """Write every output of ``result`` (a :class:`SimulationResult`).
 
-    ``summary.json`` is written last, so its presence marks a complete run.
+    ``summary.json`` is written last, so its presence marks a complete run. ``plotly_js``:
+    where ``report.html`` finds plotly.js (None: embedded; a relative URL: a shared copy).
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -95,18 +104,24 @@ def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Pat
     write_text(out / "config.toml", scenario_to_toml(result.scenario))
     write_parquet(out / "metrics.parquet", result.metrics)
     write_parquet(out / "trajectory.parquet", result.trajectory)
+    if result.links is not None:
+        write_parquet(out / "links.parquet", result.links)
     if figures:
         for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss)):
             fig = draw(result)
             save_figure(out / name, fig)
             plt.close(fig)
-    write_json(out / "summary.json", result.summary())
+    summary = result.summary()
+    if figures:  # --- run report (issue 14)
+        from cocogames.io.report import write_report
+        write_report(out, result, summary, plotly_js=plotly_js)
+    write_json(out / "summary.json", summary)
     return out
 
 
 def run_is_complete(out_dir, figures: bool = True) -> bool:
     """Whether ``out_dir`` holds every file of a finished run."""
-    names = RUN_FILES if figures else tuple(n for n in RUN_FILES if not n.endswith(".png"))
+    names = RUN_FILES if figures else tuple(n for n in RUN_FILES if n not in _FIGURE_FILES)
     return all((Path(out_dir) / n).is_file() for n in names)
 
 
@@ -114,7 +129,8 @@ def load_run(out_dir):
     """Read a run folder back into a :class:`SimulationResult`.
 
     The ROIs of the first and last stage are rebuilt from the recorded UE positions (the ROI is
-    a deterministic function of them); the others are not kept.
+    a deterministic function of them); the others are not kept. ``links`` is None for a run
+    written before ``links.parquet`` existed.
     """
     import json
 
@@ -131,4 +147,7 @@ def load_run(out_dir):
     ue = traj[traj["kind"] == "ue"]
     rois = [Roi.from_ue_positions(ue[ue["t"] == t][["x", "y"]].to_numpy(), r.cell_size, r.level,
                                   r.sigma_min) for t in (ue["t"].min(), ue["t"].max())]
-    return SimulationResult(scenario, metrics, traj, links, rois, summary.get("wall_time_s", 0.0))
+    routing = (pd.read_parquet(out / "links.parquet") if (out / "links.parquet").is_file()
+               else None)
+    return SimulationResult(scenario, metrics, traj, links, rois, summary.get("wall_time_s", 0.0),
+                            links=routing)

@@ -56,6 +56,8 @@ class Simulator:
         self.traj: list[tuple] = []
         self.rois: list[Roi] = []
         self.links = np.zeros((scenario.swarm.n_uavs,) * 2, dtype=bool)
+        #: per stage, the routing view's one-hop pairs ``[L, 2]`` (i < j); see ``links.parquet``
+        self.routing_links: list[np.ndarray] = []
         #: the last stage's wall time per part, s: roi, network, controller, metrics
         self.timings: dict[str, float] = {}
 
@@ -72,6 +74,7 @@ class Simulator:
         t1 = time.perf_counter()
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
+        self.routing_links.append(M.one_hop_pairs(net.hop_counts))
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
                           roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
                           v_max=sc.swarm.v_max)
@@ -160,7 +163,7 @@ class Simulator:
         metrics["converged"] = metrics["converged"].astype("boolean")
         traj = pd.DataFrame(self.traj, columns=["t", "kind", "id", "x", "y", "z", "vx", "vy"])
         return SimulationResult(self.scenario, metrics, traj, self.links.copy(), self.rois,
-                                wall_time_s)
+                                wall_time_s, links=M.links_frame(metrics["t"], self.routing_links))
 
 
 def simulate(scenario: Scenario, progress: Callable | None = None,

@@ -27,7 +27,22 @@ from cocogames.config import plugins
 from cocogames.config.plugins import PluginUnavailable
 from cocogames.sim.result import run_is_complete, write_run
 
-__all__ = ["RunOutcome", "run_one", "pending_runs", "execute", "ray_pythonpath"]
+__all__ = ["RunOutcome", "run_one", "pending_runs", "execute", "ray_pythonpath",
+           "SHARED_PLOTLY", "write_shared_plotly"]
+
+#: the plotly.js that every run's report.html of a reproduction loads, in its root folder
+SHARED_PLOTLY = "plotly.min.js"
+
+
+def write_shared_plotly(root) -> Path:
+    """Write ``root/plotly.min.js`` (once), which the runs' pages share: one copy instead of
+    one embedded in each of hundreds of pages."""
+    from cocogames.io.files import write_text
+    path = Path(root) / SHARED_PLOTLY
+    if not path.is_file():
+        from plotly.offline import get_plotlyjs
+        write_text(path, get_plotlyjs())
+    return path
 
 
 @dataclass(frozen=True)
@@ -58,7 +73,8 @@ def run_one(spec: RunSpec, root: str, plugin_data: bytes | None = None) -> RunOu
         result = simulator.simulate(spec.scenario)
         if tmp.exists():
             shutil.rmtree(tmp)
-        write_run(result, tmp)
+        shared = Path(os.path.relpath(Path(root) / SHARED_PLOTLY, final)).as_posix()
+        write_run(result, tmp, plotly_js=shared)
         if final.exists():
             shutil.rmtree(final)
         os.replace(tmp, final)

@@ -19,7 +19,8 @@ from cocogames.io.files import save_figure, write_text
 from cocogames.sim.result import run_is_complete
 
 __all__ = ["FIG3B_CASES", "fig2a", "fig2b", "fig2b_data", "fig3a", "fig3b", "fig3b_data", "fig4",
-           "fig5", "fig6", "write_figures", "markdown_report", "write_index"]
+           "fig5", "fig6", "write_figures", "markdown_report", "write_index", "trials_text",
+           "FIGURE_CAPTIONS"]
 
 
 def _plt():
@@ -37,11 +38,23 @@ def _select(ts, experiment: Experiment, n_uavs: int, hop_limit: int) -> pd.DataF
               & (ts["n_uavs"] == n_uavs) & (ts["hop_limit"] == hop_limit)]
 
 
-def _band(ax, ts, column, label, color):
+def _band(ax, ts, column, label, color, **line):
+    """Mean ± std over trials of ``column`` vs t; returns the mean (a Series over t)."""
     g = ts.groupby("t")[column]
     mean, std = g.mean(), g.std().fillna(0.0)
-    ax.plot(mean.index, mean.values, color=color, lw=1.8, label=label)
+    ax.plot(mean.index, mean.values, color=color, lw=line.pop("lw", 1.8), label=label, **line)
     ax.fill_between(mean.index, mean - std, mean + std, color=color, alpha=0.18, lw=0)
+    return mean
+
+
+def trials_text(ts) -> str:
+    """``"20 trials"`` (or ``"18-20 trials"``): the seeds per experiment x configuration
+    behind the rows of ``ts``."""
+    if ts is None or ts.empty:
+        return "no trials"
+    counts = ts.groupby(["controller", "preset", "n_uavs", "hop_limit"])["seed"].nunique()
+    lo, hi = int(counts.min()), int(counts.max())
+    return f"{hi} trial{'s' if hi != 1 else ''}" if lo == hi else f"{lo}–{hi} trials"
 
 
 COLORS = {3: "tab:blue", 5: "tab:orange", 8: "tab:red", 1: "tab:purple", 2: "tab:green"}
@@ -102,7 +115,7 @@ def fig2b(channel, trials: int = 20):
         axis.fill_between(m.index, m - s, m + s, color=color, alpha=0.18, lw=0)
         axis.set_ylabel(label + (" (incl. itself)" if col == "reachable" else ""), color=color)
     ax.set_xlabel("average inter-UAV distance (m)")
-    ax.set_title("Fig. 2b · expanding 8-UAV swarm, mean ± std over fading draws")
+    ax.set_title(f"Fig. 2b · expanding 8-UAV swarm, mean ± std over {trials} fading draws")
     ax.grid(alpha=0.3)
     return fig
 
@@ -161,16 +174,26 @@ def fig3a(ts):
     d = ts[(ts["controller"] == "coco") & (ts["preset"] == "stationary")] if len(ts) else ts
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), layout="constrained", sharey=True)
     for ax, n in zip(axes, SWARM_SIZES):
+        drawn = {}
         for k in HOP_LIMITS:
             sub = d[(d["n_uavs"] == n) & (d["hop_limit"] == k)] if len(d) else d
-            if len(sub):
-                _band(ax, sub, "mean_payoff", f"k = {k}", COLORS[k if k != 3 else 8])
+            if not len(sub):
+                continue
+            mean = sub.groupby("t")["mean_payoff"].mean()
+            same = next((j for j, m in drawn.items() if m.index.equals(mean.index)
+                         and np.allclose(m.to_numpy(), mean.to_numpy(), atol=1e-9)), None)
+            if same is None:
+                drawn[k] = _band(ax, sub, "mean_payoff", f"k = {k}", COLORS[k if k != 3 else 8])
+            else:  # e.g. n = 3: k = 2 already reaches every UAV, so k = 3 is the same game
+                _band(ax, sub, "mean_payoff", f"k = {k} (coincides with k = {same})",
+                      COLORS[k if k != 3 else 8], ls=(0, (4, 3)), lw=2.2)
         ax.set_title(f"n = {n} UAVs")
         ax.set_xlabel("time (s)")
         ax.grid(alpha=0.3)
         ax.legend()
     axes[0].set_ylabel("average payoff $M_i$ (dBm)")
-    fig.suptitle("Fig. 3a · payoff vs time, stationary ROI, mean ± std over trials")
+    fig.suptitle(f"Fig. 3a · payoff vs time, stationary ROI, mean ± std over {trials_text(d)} "
+                 "per configuration")
     return fig
 
 
@@ -190,13 +213,15 @@ def fig4(root, specs):
                 plot_trajectory(load_run(path), ax=ax)
             else:
                 ax.text(0.5, 0.5, "run missing", ha="center", transform=ax.transAxes)
-    fig.suptitle("Fig. 4 · trajectories and final topology (seed 0, k = 3)")
+    fig.suptitle("Fig. 4 · trajectories and the final routing links (seed 0, k = 3; one trial "
+                 "each)")
     return fig
 
 
 def _rss_panels(ts, panels, title, reference=False):
     """One panel per ``(Experiment, title)``: average UE RSS vs time at k = 3, one band per
-    swarm size; with ``reference``, CoCo's mean on the same preset dashed."""
+    swarm size; with ``reference``, CoCo's mean on the same preset dashed. ``title`` gets the
+    number of trials behind the bands."""
     plt = _plt()
     fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.8),
                              layout="constrained", sharey=True, squeeze=False)
@@ -216,7 +241,9 @@ def _rss_panels(ts, panels, title, reference=False):
         ax.grid(alpha=0.3)
         ax.legend(loc="lower right", fontsize=7, ncol=2 if reference else 1)
     axes[0, 0].set_ylabel("average UE RSS (dBm)")
-    fig.suptitle(title)
+    shown = [_select(ts, exp, n, 3) for exp, _ in panels for n in SWARM_SIZES]
+    shown = [x for x in shown if len(x)]
+    fig.suptitle(title.format(trials=trials_text(pd.concat(shown) if shown else None)))
     return fig
 
 
@@ -224,7 +251,7 @@ def fig5(ts):
     """CoCo's average UE RSS vs time, stationary and moving."""
     return _rss_panels(ts, [(Experiment("coco", "stationary"), "CoCo · stationary"),
                             (Experiment("coco", "moving"), "CoCo · moving")],
-                       "Fig. 5 · average UE RSS, mean ± std over trials")
+                       "Fig. 5 · average UE RSS, mean ± std over {trials} per configuration")
 
 
 def fig6(ts):
@@ -232,8 +259,8 @@ def fig6(ts):
     return _rss_panels(ts, [(Experiment("disk", "stationary"), "disk · stationary"),
                             (Experiment("disk", "moving"), "disk · moving"),
                             (Experiment("adaptive", "stationary"), "adaptive · stationary")],
-                       "Fig. 6 · baselines: average UE RSS, mean ± std over trials "
-                       "(dashed: CoCo means)", reference=True)
+                       "Fig. 6 · baselines: average UE RSS, mean ± std over {trials} per "
+                       "configuration (dashed: CoCo means)", reference=True)
 
 
 def write_figures(root, figures, specs, ts, channel, trials, fig3b_cases=FIG3B_CASES
@@ -283,28 +310,96 @@ def markdown_report(summary: pd.DataFrame, claims, wall_s: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_index(root, figure_files, summary: pd.DataFrame, claims, failures, wall_s) -> None:
-    """``index.html``: every figure, the summary table, the claims and the failed runs."""
-    rows = "".join(f"<tr><td>{html.escape(c['claim'])}</td><td>{html.escape(c['verdict'])}</td>"
-                   f"<td>{html.escape(c['evidence'])}</td></tr>" for c in claims)
-    figs = "".join(f'<figure><img src="{f}" alt="{f}"><figcaption>{f}</figcaption></figure>'
+#: what each figure shows, for the index page
+FIGURE_CAPTIONS = {
+    "fig2a.png": "Fig. 2a · the channel: RSS vs distance, expected and with fading.",
+    "fig2b.png": "Fig. 2b · an expanding 8-UAV swarm: communicating nodes and hop count.",
+    "fig3a.png": "Fig. 3a · CoCo's payoff vs time for k = 1, 2, 3 (stationary UEs).",
+    "fig3b.png": "Fig. 3b · time of one UAV's local stage game vs neighbours and ROI size.",
+    "fig4.png": "Fig. 4 · CoCo's trajectories and final routing links (seed 0).",
+    "fig5.png": "Fig. 5 · CoCo's average UE RSS vs time, stationary and moving UEs.",
+    "fig6.png": "Fig. 6 · the baselines' average UE RSS vs time, CoCo dashed.",
+}
+
+
+def _verdict_class(verdict: str) -> str:
+    v = verdict.lower()
+    if v.startswith("reproduced"):
+        return "ok"
+    return "part" if v.startswith("partly") else "no"
+
+
+def write_index(root, figure_files, summary: pd.DataFrame, claims, failures, wall_s,
+                specs=None) -> None:
+    """``index.html``, the reproduction's report: the claims and their verdicts, every
+    figure, the trials per configuration with links to each run's ``report.html`` (of the
+    ``specs`` whose folders hold one), the summary table and the failed runs."""
+    esc = html.escape
+    root = Path(root)
+    claim_rows = "".join(
+        f'<tr><td>{esc(c["claim"])}</td><td><span class="verdict {_verdict_class(c["verdict"])}">'
+        f'{esc(c["verdict"])}</span></td><td>{esc(c["evidence"])}</td></tr>' for c in claims)
+    figs = "".join(f'<figure><img src="{esc(f)}" alt="{esc(FIGURE_CAPTIONS.get(f, f))}">'
+                   f"<figcaption>{esc(FIGURE_CAPTIONS.get(f, f))} "
+                   f'<a href="{esc(f)}">{esc(f)}</a></figcaption></figure>'
                    for f in figure_files)
-    fail = "".join(f"<li>{html.escape(x)}</li>" for x in failures) or "<li>none</li>"
+    fail = "".join(f"<li>{esc(x)}</li>" for x in failures) or "<li>none</li>"
     table = summary.to_html(index=False, float_format=lambda v: f"{v:.3f}", border=0) \
         if not summary.empty else "<p>no runs</p>"
+    reports: dict[tuple, list] = {}
+    for spec in specs or []:
+        page = spec.path(root) / "report.html"
+        if page.is_file():
+            key = (spec.experiment.controller, spec.experiment.preset, spec.n_uavs,
+                   spec.hop_limit)
+            reports.setdefault(key, []).append(
+                f'<a href="{esc(page.relative_to(root).as_posix())}">{spec.seed}</a>')
+    trial_rows = []
+    for _, r in summary.iterrows() if not summary.empty else []:
+        key = (r["controller"], r["preset"], int(r["n_uavs"]), int(r["hop_limit"]))
+        links = " ".join(reports.get(key, [])) or "–"
+        trial_rows.append(
+            f'<tr><td>{esc(str(r["experiment"]))}</td><td>{int(r["n_uavs"])}</td>'
+            f'<td>{int(r["hop_limit"])}</td><td class="num">{int(r["trials"])}</td>'
+            f'<td class="num">{r["final_rss_mean_dbm"]:.2f} ± {r["final_rss_std_db"]:.2f}</td>'
+            f'<td class="seeds">{links}</td></tr>')
+    trials = "".join(trial_rows) or '<tr><td colspan="6">no runs</td></tr>'
+    n_runs = int(summary["trials"].sum()) if not summary.empty else 0
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>cocogames · paper reproduction</title>
-<style>body{{font-family:sans-serif;margin:2em;max-width:1400px}} img{{max-width:100%}}
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<style>
+body{{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0;
+background:#f4f5f7;color:#1d2330}}
+main{{max-width:1400px;margin:0 auto;padding:8px 24px 24px}}
+section{{background:white;border-radius:6px;box-shadow:0 1px 3px rgba(0,0,0,.12);
+padding:12px 16px;margin:12px 0}}
+h1{{font-size:22px;margin:16px 0 4px}} h2{{font-size:17px;margin:4px 0 10px}}
+img{{max-width:100%;border:1px solid #e3e6ec}}
 table{{border-collapse:collapse;font-size:13px}}
-td,th{{padding:3px 8px;border-bottom:1px solid #ddd}}
-figure{{margin:1em 0}}</style></head><body>
+td,th{{padding:4px 8px;border-bottom:1px solid #e3e6ec;text-align:left;vertical-align:top}}
+td.num{{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}}
+td.seeds a{{margin-right:4px}}
+.verdict{{padding:1px 6px;border-radius:3px;font-weight:600;white-space:nowrap}}
+.verdict.ok{{background:#dff3e3;color:#17602a}} .verdict.part{{background:#fff1d6;color:#7a4b00}}
+.verdict.no{{background:#fde2e1;color:#8c1c13}}
+figure{{margin:0 0 18px}} figcaption{{font-size:13px;color:#4a5266;margin-top:4px}}
+.figs{{display:grid;grid-template-columns:repeat(auto-fill,minmax(560px,1fr));gap:12px}}
+.summary{{overflow-x:auto}}
+</style></head><body><main>
 <h1>CoCo Games · reproduction of Section V</h1>
-<p>Wall time {wall_s:.0f} s. Failed runs:</p><ul>{fail}</ul>
-<h2>Claims</h2><table><tr><th>claim</th><th>verdict</th><th>evidence</th></tr>{rows}</table>
-<h2>Figures</h2>{figs}
-<h2>Summary (final values, mean and std over trials)</h2>{table}
-</body></html>
+<p>{n_runs} runs over {len(summary)} experiment × configuration pairs, in {wall_s:.0f} s.
+Every run's folder holds the files of <code>coco run</code> and its own
+<code>report.html</code> (linked below by seed).</p>
+<section id="claims"><h2>The paper's claims</h2>
+<table><tr><th>claim</th><th>verdict</th><th>the numbers</th></tr>{claim_rows}</table></section>
+<section id="figures"><h2>Figures</h2><div class="figs">{figs}</div></section>
+<section id="trials"><h2>Trials per configuration and the runs' reports</h2>
+<table><tr><th>experiment</th><th>n (UAVs)</th><th>k</th><th>trials</th>
+<th>final UE RSS, mean ± std (dBm)</th><th>run reports (by seed)</th></tr>{trials}</table>
+</section>
+<section class="summary"><h2>Summary (final values, mean and std over trials)</h2>{table}</section>
+<section><h2>Failed runs</h2><ul>{fail}</ul></section>
+</main></body></html>
 """
-    write_text(Path(root) / "index.html", page)
-
-
+    write_text(root / "index.html", page)

@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from cocogames.apps.reproduce.aggregate import evaluate_claims, load_tables, summarize
-from cocogames.apps.reproduce.execute import RunOutcome, execute
+from cocogames.apps.reproduce.execute import RunOutcome, execute, write_shared_plotly
 from cocogames.apps.reproduce.plan import FIGURES, parse_figures, plan_runs
 from cocogames.apps.reproduce.report import FIG3B_CASES, markdown_report, write_figures, write_index
 from cocogames.config import ChannelParams
@@ -57,6 +57,7 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
     specs = plan_runs(figures, trials, backend, duration_factor)
     if on_plan:
         on_plan(len(specs))
+    write_shared_plotly(root)  # the runs' report.html pages share it (issue 14)
     outcomes = execute(specs, root, workers, ray, resume, progress)
     # aggregate every finished run in the folder, so that a resume with fewer figures never
     # shrinks summary.csv, the claims or the index
@@ -74,6 +75,6 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
                                       "runs": len(outcomes), "runs_already_complete": skipped,
                                       "failures": failures})
     shown = [f"fig{f}.png" for f in FIGURES if (root / f"fig{f}.png").is_file()]
-    write_index(root, shown, summary, claims, failures, wall)
+    write_index(root, shown, summary, claims, failures, wall, specs=everything)
     write_text(root / "summary.md", markdown_report(summary, claims, wall))
     return ReproductionResult(root, outcomes, summary, claims, fig_files, wall)
