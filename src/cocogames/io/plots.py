@@ -53,10 +53,11 @@ def routing_links_at(result, t: float):
     return np.argwhere(np.triu(result.final_links, k=1)), False
 
 
-def plot_trajectory(result, ax=None, ids: bool | None = None):
+def plot_trajectory(result, ax=None, ids: bool | None = None, legend: bool = True):
     """UAV and UE trajectories, the ROI ellipse, and the final communication topology of the
     routing view the metrics use (the counterpart of the paper's Fig. 4). ``ids``: label the
-    UAVs with their ids (default: up to 60 UAVs). Returns the figure."""
+    UAVs with their ids (default: up to 60 UAVs); ``legend``: draw the legend on ``ax``.
+    Returns the figure."""
     if ax is None:
         fig, ax = _figure()
     else:
@@ -105,7 +106,8 @@ def plot_trajectory(result, ax=None, ids: bool | None = None):
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=7)
+    if legend:
+        ax.legend(loc="best", fontsize=7)
     return fig
 
 

@@ -134,8 +134,8 @@ def write_report(run_dir, run=None, summary: dict | None = None,
         run = read_run_files(run_dir)
     if summary is None:
         summary = run.summary if isinstance(run.summary, dict) else run.summary()
-    files = [p.name for p in sorted(run_dir.iterdir()) if p.is_file()
-             and not p.name.startswith(".") and p.name != REPORT_FILE]
+    files = {p.name for p in run_dir.iterdir() if p.is_file() and not p.name.startswith(".")}
+    files = sorted((files | {"summary.json"}) - {REPORT_FILE})  # summary.json: written last
     path = run_dir / REPORT_FILE
     write_text(path, render_report(run, summary, plotly_js=plotly_js, files=files))
     return path

@@ -190,7 +190,8 @@ def fig3a(ts):
         ax.set_title(f"n = {n} UAVs")
         ax.set_xlabel("time (s)")
         ax.grid(alpha=0.3)
-        ax.legend()
+        if drawn:
+            ax.legend()
     axes[0].set_ylabel("average payoff $M_i$ (dBm)")
     fig.suptitle(f"Fig. 3a · payoff vs time, stationary ROI, mean ± std over {trials_text(d)} "
                  "per configuration")
@@ -210,9 +211,16 @@ def fig4(root, specs):
                          if s.experiment == Experiment("coco", preset) and s.n_uavs == n
                          and s.hop_limit == 3 and s.seed == 0), None)
             if path is not None and run_is_complete(path):
-                plot_trajectory(load_run(path), ax=ax)
+                plot_trajectory(load_run(path), ax=ax, legend=False)
             else:
                 ax.text(0.5, 0.5, "run missing", ha="center", transform=ax.transAxes)
+    # one legend for all panels, from the panel with the most entries (a moving one)
+    handles, labels = max((a.get_legend_handles_labels() for a in axes.flat),
+                          key=lambda hl: len(hl[1]))
+    labels = ["routing links at the end (hop count 1, as the metrics use)"
+              if lbl.startswith("routing links at t") else lbl for lbl in labels]
+    if labels:
+        fig.legend(handles, labels, loc="outside lower center", ncol=5, fontsize=9)
     fig.suptitle("Fig. 4 · trajectories and the final routing links (seed 0, k = 3; one trial "
                  "each)")
     return fig
@@ -322,6 +330,16 @@ FIGURE_CAPTIONS = {
 }
 
 
+def _figure_class(path) -> str:
+    """``wide`` for a figure of several panels (wider than 900 px): it spans the page."""
+    from PIL import Image
+    try:
+        with Image.open(path) as im:
+            return "wide" if im.size[0] > 900 else ""
+    except OSError:
+        return ""
+
+
 def _verdict_class(verdict: str) -> str:
     v = verdict.lower()
     if v.startswith("reproduced"):
@@ -339,7 +357,8 @@ def write_index(root, figure_files, summary: pd.DataFrame, claims, failures, wal
     claim_rows = "".join(
         f'<tr><td>{esc(c["claim"])}</td><td><span class="verdict {_verdict_class(c["verdict"])}">'
         f'{esc(c["verdict"])}</span></td><td>{esc(c["evidence"])}</td></tr>' for c in claims)
-    figs = "".join(f'<figure><img src="{esc(f)}" alt="{esc(FIGURE_CAPTIONS.get(f, f))}">'
+    figs = "".join(f'<figure class="{_figure_class(root / f)}">'
+                   f'<img src="{esc(f)}" alt="{esc(FIGURE_CAPTIONS.get(f, f))}">'
                    f"<figcaption>{esc(FIGURE_CAPTIONS.get(f, f))} "
                    f'<a href="{esc(f)}">{esc(f)}</a></figcaption></figure>'
                    for f in figure_files)
@@ -385,6 +404,7 @@ td.seeds a{{margin-right:4px}}
 .verdict.no{{background:#fde2e1;color:#8c1c13}}
 figure{{margin:0 0 18px}} figcaption{{font-size:13px;color:#4a5266;margin-top:4px}}
 .figs{{display:grid;grid-template-columns:repeat(auto-fill,minmax(560px,1fr));gap:12px}}
+figure.wide{{grid-column:1/-1}}
 .summary{{overflow-x:auto}}
 </style></head><body><main>
 <h1>CoCo Games · reproduction of Section V</h1>
