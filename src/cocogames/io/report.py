@@ -337,7 +337,8 @@ def playback_figure(run, data: dict) -> dict:
         _scatter("UAV-UAV links (routing view, hop count 1)", [], [], "lines",
                  line=dict(color=LINK_COLOR, width=1.5, dash="dot"),
                  visible=True if data["has_links"] else "legendonly", **skip),
-        _scatter(f"UAV trails (last {trail_s:g} s)", [], [], "lines", opacity=0.55,
+        _scatter("UAV trails (the run so far)" if data["trail"] >= len(data["t"]) else
+                 f"UAV trails (last {trail_s:g} s)", [], [], "lines", opacity=0.55,
                  line=dict(color=UAV_COLOR, width=2), **skip),
         _scatter("UEs", [], [], "markers",
                  marker=dict(symbol="circle", size=6 if big else 9, color=UE_COLOR),
