@@ -133,7 +133,9 @@ def test_summary_numbers_on_the_page_equal_summary_json(report, default_run_dir)
     assert [k for k, _, _ in rows] == list(summary)
     for key, scale, shown in rows:
         value = summary[key]
-        if isinstance(value, bool):
+        if value is None:
+            assert shown == "–", key
+        elif isinstance(value, bool):
             assert shown == ("yes" if value else "no"), key
         elif isinstance(value, (int, float)):
             decimals = len(shown.split(".")[1]) if "." in shown else 0

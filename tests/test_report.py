@@ -46,6 +46,7 @@ def test_links_parquet_is_the_routing_view_behind_the_metrics(default_run_dir):
     scale_scenario(64),
     Scenario(controller="adaptive", duration=12.5),
     Scenario().replace(game__coverage="expected", game__solve="centralized", ues__n_ues=7),
+    Scenario().replace(information__mode="perfect"),
 ])
 def test_command_line_resolves_to_the_same_scenario_through_the_cli(scenario):
     """Oracle: the CLI's own parsing and resolution (click, then _scenario_from_options) of
@@ -56,7 +57,7 @@ def test_command_line_resolves_to_the_same_scenario_through_the_cli(scenario):
     p = run_command.make_context("run", words[2:]).params
     again = _scenario_from_options(p["config"], p["preset"], p["uavs"], p["ues"], p["duration"],
                                    p["seed"], p["hop_limit"], p["coverage"], p["solve"],
-                                   p["controller"], p["backend"])
+                                   p["controller"], p["backend"], p["information"])
     assert again == scenario
 
 

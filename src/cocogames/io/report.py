@@ -155,6 +155,9 @@ def command_line(scenario: Scenario) -> str | None:
                ("--hop-limit", sc.game.hop_limit), ("--coverage", sc.game.coverage),
                ("--solve", sc.game.solve), ("--controller", sc.controller),
                ("--backend", sc.backend)]
+    information = getattr(sc, "information", None)  # [information] (message passing)
+    if information is not None:
+        options.append(("--information", information.mode))
     # the resolution of cocogames.apps.cli._scenario_from_options, with every option given
     rebuilt = Scenario().with_preset(sc.preset)
     if sc.preset == "scale":
@@ -164,6 +167,8 @@ def command_line(scenario: Scenario) -> str | None:
                               swarm__n_uavs=sc.swarm.n_uavs, ues__n_ues=sc.ues.n_ues,
                               game__hop_limit=sc.game.hop_limit, game__coverage=sc.game.coverage,
                               game__solve=sc.game.solve)
+    if information is not None:
+        rebuilt = rebuilt.replace(information__mode=information.mode)
     if rebuilt != sc:
         return None
     return "coco run " + " ".join(f"{k} {shlex.quote(str(v))}" for k, v in options)
@@ -453,6 +458,12 @@ SUMMARY_FORMAT = {
     "backend": ("network backend", "", 1, 0),
     "all_converged": ("solver converged at every stage", "", 1, 0),
     "final_links": ("instantaneous links at the last stage (faded, no hold)", "", 1, 0),
+    "information": ("information (what the UAVs decide from)", "", 1, 0),
+    "mean_delivery_ratio": ("mean delivery ratio", "%", 100, 1),
+    "mean_info_age_s": ("mean information age", "s", 1, 3),
+    "max_info_age_s": ("max information age", "s", 1, 3),
+    "mean_belief_error_m": ("mean belief error", "m", 1, 3),
+    "mean_decision_agreement": ("mean decision agreement", "%", 100, 1),
 }
 
 
@@ -462,7 +473,9 @@ def summary_rows(summary: dict) -> list[tuple[str, str, str, str, str]]:
     for key, value in summary.items():
         label, unit, scale, decimals = SUMMARY_FORMAT.get(key, (key.replace("_", " "), "", 1,
                                                                 None))
-        if isinstance(value, bool):
+        if value is None:  # e.g. an information metric of a run that sent no messages
+            shown, unit = "–", ""
+        elif isinstance(value, bool):
             shown = "yes" if value else "no"
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             v = float(value) * scale
