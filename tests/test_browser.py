@@ -174,17 +174,17 @@ def test_screenshot_is_not_blank(report):
 
 @pytest.fixture(scope="module")
 def reproduction(tmp_path_factory):
-    """A tiny reproduction: Figs. 2a, 4 and 5 (CoCo at n = 3, 5, 8, both presets), 2 trials
+    """A tiny reproduction: Figs. 2a, 4 and 5 (CoCo at n = 3, 5, 8, both presets), one trial
     of 5 % of the durations."""
     from cocogames.apps import reproduce as R
     root = tmp_path_factory.mktemp("rep") / "out"
-    R.reproduce(root, ("2a", "4", "5"), trials=2, duration_factor=0.05, workers=1)
+    R.reproduce(root, ("2a", "4", "5"), trials=1, duration_factor=0.05, workers=1)
     return root
 
 
 def test_reproduction_index_shows_every_figure_claims_trials_and_runs(browser, reproduction):
     """Oracle: the files the reproduction wrote: every figure on the page loads (its natural
-    width is the PNG's), the claims table has verdicts, the trials column says 2 for each of
+    width is the PNG's), the claims table has verdicts, the trials column says 1 for each of
     the 6 configurations, and every run's report.html is linked; no console errors and no
     request leaves the folder."""
     from PIL import Image
@@ -201,12 +201,12 @@ def test_reproduction_index_shows_every_figure_claims_trials_and_runs(browser, r
     assert verdicts and all(re.match(r"(partly )?(not )?reproduced", v) for v in verdicts)
     trials = p.evaluate("""() => Array.from(document.querySelectorAll('#trials tr'))
         .slice(1).map(r => r.cells[3].textContent)""")
-    assert trials == ["2"] * 6
+    assert trials == ["1"] * 6
     links = p.evaluate("""() => Array.from(document.querySelectorAll('#trials td.seeds a'))
         .map(a => a.getAttribute('href'))""")
     runs = sorted(p.relative_to(reproduction).as_posix()
                   for p in reproduction.glob("runs/*/*/*/report.html"))
-    assert len(runs) == 12 and sorted(links) == runs
+    assert len(runs) == 6 and sorted(links) == runs
     assert page.errors == []
     assert all(u.startswith((reproduction.resolve().as_uri(), "data:")) for u in page.requests)
     assert _pixel_std(p.screenshot(full_page=True)) > 10

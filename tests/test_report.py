@@ -128,25 +128,31 @@ def test_large_runs_are_decimated_keeping_the_last_stage(monkeypatch):
 
 
 def test_timeseries_panels_follow_the_columns_present(default_run_dir):
-    """Oracle: TIMESERIES_PANELS. The default run gets its seven panels (no message-passing
-    columns yet); adding delivery_ratio and the information ages adds their two panels;
-    an all-NaN column is listed as not reported; plotly's own validator accepts both
-    figures."""
+    """Oracle: TIMESERIES_PANELS. Without the message-passing columns (a run of an older
+    version) the page has six panels; with them it adds delivery ratio, information age,
+    belief error and decision agreement; an all-NaN column is listed as not reported;
+    plotly's own validator accepts the figures."""
+    info = ["delivery_ratio", "mean_info_age_s", "max_info_age_s", "mean_belief_error_m",
+            "decision_agreement"]
     metrics = pd.read_parquet(default_run_dir / "metrics.parquet")
-    fig, empty = rep.timeseries_figure(metrics)
+    before = metrics.drop(columns=[c for c in info if c in metrics.columns])
+    fig, empty = rep.timeseries_figure(before)
     titles = [a["text"].split(":")[0] for a in fig["layout"]["annotations"]]
     assert titles == ["Average UE RSS", "Connected pairs (routing view)", "Mean UAV speed",
                       "Stage time (controller)", "Solver residual", "Best-response gap"]
     assert empty == []
-    more = metrics.assign(delivery_ratio=0.9, mean_info_age_s=1.0, max_info_age_s=2.0,
-                          residual=np.nan)
-    fig2, empty2 = rep.timeseries_figure(more)
+    after = before.assign(delivery_ratio=0.9, mean_info_age_s=1.0, max_info_age_s=2.0,
+                          mean_belief_error_m=0.5, decision_agreement=0.8, residual=np.nan)
+    fig2, empty2 = rep.timeseries_figure(after)
     titles2 = [a["text"].split(":")[0] for a in fig2["layout"]["annotations"]]
-    assert "Delivery ratio" in titles2 and "Information age" in titles2
-    assert "Solver residual" not in titles2 and empty2 == ["Solver residual"]
+    assert titles2 == ["Average UE RSS", "Connected pairs (routing view)", "Delivery ratio",
+                       "Information age", "Belief error", "Decision agreement",
+                       "Mean UAV speed", "Stage time (controller)", "Best-response gap"]
+    assert empty2 == ["Solver residual"]
     assert len(fig2["layout"]["shapes"]) == len(titles2)
     go.Figure(fig)
     go.Figure(fig2)
+    go.Figure(rep.timeseries_figure(metrics)[0])
     run = rep.read_run_files(default_run_dir)
     go.Figure(rep.playback_figure(run, rep.playback_data(run))["figure"])
 

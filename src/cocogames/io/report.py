@@ -358,7 +358,7 @@ def playback_figure(run, data: dict) -> dict:
     ]
     xr, yr = _extent(data)
     layout = dict(
-        _WHITE, height=600, margin=dict(l=55, r=10, t=10, b=45), hovermode="closest",
+        _WHITE, height=700, margin=dict(l=55, r=10, t=10, b=45), hovermode="closest",
         xaxis=dict(_AXIS, title=dict(text="x (m)"), range=xr, constrain="domain",
                    zeroline=False),
         yaxis=dict(_AXIS, title=dict(text="y (m)"), range=yr, scaleanchor="x", scaleratio=1,
