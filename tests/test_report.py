@@ -169,12 +169,17 @@ def test_coco_report_rebuilds_the_page_byte_for_byte(default_run_dir, tmp_path):
     assert (copy / "report.html").read_bytes() == (default_run_dir / "report.html").read_bytes()
 
 
-@pytest.mark.parametrize("make", ["missing", "empty"])
-def test_coco_report_on_a_folder_that_is_not_a_run_is_one_line(tmp_path, make):
-    """Oracle: exit status 1 and a one-line message naming the folder, no traceback."""
+@pytest.mark.parametrize("make", ["missing", "empty", "damaged"])
+def test_coco_report_on_a_folder_that_is_not_a_run_is_one_line(tmp_path, make, default_run_dir):
+    """Oracle: exit status 1 and a one-line message naming the folder, no traceback (a
+    missing folder, an empty one, one whose metrics.parquet is not parquet)."""
+    import shutil
     target = tmp_path / "nothing"
     if make == "empty":
         target.mkdir()
+    if make == "damaged":
+        shutil.copytree(default_run_dir, target)
+        (target / "metrics.parquet").write_text("not parquet")
     result = CliRunner().invoke(main, ["report", str(target)])
     assert result.exit_code == 1
     assert str(target) in result.output and "Traceback" not in result.output

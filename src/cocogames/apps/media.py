@@ -44,4 +44,7 @@ def rebuild_report(run_dir, animate: bool, console, quiet: bool = False) -> str:
         path = write_report(run_dir, run)  # again: cheap, and it works without --animate
     except ReportError as exc:
         raise click.ClickException(str(exc)) from None
+    except (OSError, ValueError) as exc:  # a damaged file: parquet, JSON or TOML
+        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise click.ClickException(f"cannot read the run folder {run_dir}: {detail}") from None
     return str(path)

@@ -486,7 +486,8 @@ def summary_rows(summary: dict) -> list[tuple[str, str, str, str, str]]:
             else:
                 shown = f"{v:.{decimals}f}"
         elif isinstance(value, list) and key == "final_links":
-            shown = (f"{len(value)}: " + ", ".join(f"{a}–{b}" for a, b in value)
+            shown = ("0 (none)" if not value else
+                     f"{len(value)}: " + ", ".join(f"{a}–{b}" for a, b in value)
                      if len(value) <= 12 else f"{len(value)} links")
         elif isinstance(value, list):
             shown = f"{len(value)} entries" if len(value) > 12 else json.dumps(value)
@@ -553,7 +554,8 @@ def render_report(run, summary: dict, plotly_js: str | None = None,
         notes.append("This run folder has no links.parquet (written by an older version): "
                      "the playback shows no links.")
     if empty:
-        notes.append("Not reported by this run's controller: " + ", ".join(empty) + ".")
+        notes.append("No values in this run (not reported by its controller, or no messages "
+                     "sent): " + ", ".join(empty) + ".")
     repeat = (f'<div class="cmd"><code id="command">{esc(cmd)}</code>'
               f'<button class="copy" data-copy="command">copy</button></div>'
               if cmd else "<p>This run has settings that no command-line option reaches; "
