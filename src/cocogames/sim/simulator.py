@@ -59,6 +59,7 @@ class Simulator:
         self.links = np.zeros((scenario.swarm.n_uavs,) * 2, dtype=bool)
         #: the last stage's wall time per part, s: roi, network, controller, metrics
         self.timings: dict[str, float] = {}
+        self._observed = None  # (obs, net, roi, roi time, network time) between the halves
         self.messages = (MessageLayer(scenario, self.backend)
                          if scenario.information.mode == "network" else None)
         if self.messages is not None:  # a first round at the start state, before stage 0
@@ -70,6 +71,18 @@ class Simulator:
 
     def step(self) -> dict:
         """Run one stage; returns its metrics row."""
+        obs = self.observe()
+        t2 = time.perf_counter()
+        decision = self.controller.act(obs)
+        return self.apply(decision, time.perf_counter() - t2)
+
+    # --- the two halves of step(): an environment (cocogames.env) decides in between ---------
+
+    def observe(self) -> Observation:
+        """The first half of :meth:`step`: the stage's ROI, routing view and knowledge, as the
+        controller sees them. Follow it with :meth:`apply` of a decision for this stage."""
+        if self._observed is not None:
+            raise RuntimeError("observe() twice: apply() a decision for this stage first")
         sc = self.scenario
         r = sc.roi
         t0 = time.perf_counter()
@@ -83,12 +96,21 @@ class Simulator:
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
                           roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
                           v_max=sc.swarm.v_max, knowledge=knowledge)
-        t2 = time.perf_counter()
-        decision = self.controller.act(obs)
+        self._observed = (obs, net, roi, t1 - t0, time.perf_counter() - t1)
+        return obs
+
+    def apply(self, decision: Decision, stage_time: float = float("nan")) -> dict:
+        """The second half of :meth:`step`: record the stage observed last with ``decision``
+        (its metrics row and trajectory rows) and, but at the last stage, fly it. ``stage_time``
+        (s) is the time the decision took, the ``stage_time_s`` metric. Returns the row."""
+        if self._observed is None:
+            raise RuntimeError("apply() without observe(): observe the stage first")
+        obs, net, roi, t_roi, t_net = self._observed
+        self._observed = None
+        sc = self.scenario
         t3 = time.perf_counter()
-        stage_time = t3 - t2
         row = self._metrics_row(obs, net, decision, stage_time)
-        self.timings = {"roi": t1 - t0, "network": t2 - t1, "controller": stage_time,
+        self.timings = {"roi": t_roi, "network": t_net, "controller": stage_time,
                         "metrics": time.perf_counter() - t3}
         self.rows.append(row)
         self.rois.append(roi)
