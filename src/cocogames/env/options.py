@@ -1,0 +1,76 @@
+"""Scenarios from ``coco run``'s options, for :func:`cocogames.env.parallel_env`.
+
+The option names and their meaning are those of ``coco run`` (``--preset``, ``--uavs``, ...,
+``--information``: ``preset=``, ``uavs=``, ..., ``information=``), applied in the same order to a
+scenario file or object; any other scenario field is given as ``duration=``, ``stage_period=``
+or ``section__field=`` (``swarm__v_max=4.0``), as in :meth:`Scenario.replace`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from cocogames.config import ConfigError, Scenario, load_scenario
+from cocogames.config.schema import suggest
+
+__all__ = ["CLI_OPTIONS", "scenario_from_options"]
+
+#: ``coco run``'s scenario options and the scenario field each sets
+CLI_OPTIONS = {"duration": "duration", "seed": "seed", "controller": "controller",
+               "backend": "backend", "uavs": "swarm__n_uavs", "ues": "ues__n_ues",
+               "hop_limit": "game__hop_limit", "coverage": "game__coverage",
+               "solve": "game__solve", "information": "information__mode"}
+
+
+def scenario_from_options(scenario=None, *, preset: str | None = None, **options) -> Scenario:
+    """The scenario ``coco run [CONFIG] [--preset P] [--uavs N] ...`` would fly.
+
+    Parameters
+    ----------
+    scenario : Scenario, str, Path or None
+        A scenario, a scenario TOML file (``CONFIG``), or None for the default.
+    preset : str, optional
+        The new preset's own duration, UEs and start grid, unless given (``--preset``).
+    **options
+        ``coco run``'s options (:data:`CLI_OPTIONS`; None = not given), then top-level fields
+        and ``section__field`` entries of :class:`Scenario`.
+    """
+    if scenario is None:
+        sc = Scenario()
+    elif isinstance(scenario, Scenario):
+        sc = scenario
+    elif isinstance(scenario, (str, Path)):
+        sc = load_scenario(scenario)
+    else:
+        raise TypeError(f"scenario must be a Scenario, a TOML file path or None, got "
+                        f"{type(scenario).__name__}")
+    uavs = options.get("uavs")
+    if preset is not None:
+        sc = sc.with_preset(preset)
+        if uavs is not None and sc.preset == "scale":
+            sc = sc.replace(swarm__n_uavs=uavs).with_preset("scale")
+    changes = {}
+    for key, value in options.items():
+        if value is None:
+            continue
+        target = CLI_OPTIONS.get(key, key)
+        if not _is_field(target):
+            choices = [*CLI_OPTIONS, "preset", *(f.name for f in dataclasses.fields(Scenario))]
+            raise ConfigError(f"unknown environment or scenario option {key!r}"
+                              f"{suggest(key, choices)}")
+        changes[target] = value
+    return sc.replace(**changes) if changes else sc
+
+
+def _is_field(target: str) -> bool:
+    """Whether ``target`` names a field of :class:`Scenario` (``name`` or ``section__name``)."""
+    fields = {f.name: f for f in dataclasses.fields(Scenario)}
+    section, _, name = target.partition("__")
+    if section not in fields:
+        return False
+    if not name:
+        return True
+    factory = fields[section].default_factory
+    return (factory is not dataclasses.MISSING and dataclasses.is_dataclass(factory)
+            and name in {f.name for f in dataclasses.fields(factory)})
