@@ -105,11 +105,15 @@ class CocoController(Controller):
         is fresh; positions and velocities are i's predictions; hop counts among the members
         come from the neighbour lists they sent (and i's own)."""
         view = obs.view(i)
-        k = self.game.hop_limit
-        sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= k)   # includes i (0 hops)
-        sel = sel[np.argsort(sel != 0, kind="stable")]
+        sel = self.local_rows(obs, i, view)
         known = hop_counts_from_links(view.links)
         return view.ids[sel], view.pos[sel], view.vel[sel], known[np.ix_(sel, sel)]
+
+    def local_rows(self, obs: Observation, i: int, view) -> np.ndarray:
+        """The rows of UAV i's ``view`` that are members of its game, i first (the UAVs within
+        ``hop_limit`` hops in i's routing table that i holds a fresh belief of)."""
+        sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= self.game.hop_limit)  # i: 0 hops
+        return sel[np.argsort(sel != 0, kind="stable")]
 
     def _act_from_beliefs(self, obs: Observation) -> Decision:
         n = obs.n_uavs

@@ -313,6 +313,7 @@ class CocoCoverageEnv(ParallelEnv):
         rewards and infos need of the new state."""
         obs = self.sim.observe()
         self._obs = obs
+        self._views = [obs.view(i) for i in range(obs.n_uavs)]  # every UAV's knowledge
         self._nbhds = self._neighbourhoods(obs)
         self._expert, self._expert_time = None, float("nan")
         if self.expert:
@@ -325,11 +326,12 @@ class CocoCoverageEnv(ParallelEnv):
 
     def _neighbourhoods(self, obs) -> list[np.ndarray]:
         """``N_i`` of every UAV as the CoCo controller's game would take it: from i's beliefs
-        under network information (its own code, ``local_members``), else from the routing
-        view."""
+        under network information (with the controller's own rule, ``local_rows``), else from
+        the routing view."""
         g = self.scenario.game
         if not obs.perfect and g.solve == "distributed":
-            return [self._coco.local_members(obs, i)[0][1:] for i in range(obs.n_uavs)]
+            return [view.ids[self._coco.local_rows(obs, i, view)][1:]
+                    for i, view in enumerate(self._views)]
         return neighbourhoods(obs.hop_counts, g.hop_limit)
 
     def _observations(self) -> dict:
@@ -337,7 +339,7 @@ class CocoCoverageEnv(ParallelEnv):
         out = {}
         for a in self.agents:
             i = self._index[a]
-            o = observe_uav(obs.view(i), obs.hop_counts[i], obs.roi, self.max_neighbours,
+            o = observe_uav(self._views[i], obs.hop_counts[i], obs.roi, self.max_neighbours,
                             self.density_size, self.density_cell)
             np.minimum(o["density"], 1.0, out=o["density"])
             out[a] = spaces.flatten(self._dict_space, o) if self.flatten else o

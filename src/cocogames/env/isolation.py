@@ -11,7 +11,10 @@ one at a time over a pipe; everything that crosses is plain arrays and the froze
 
 from __future__ import annotations
 
-import multiprocessing as mp
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
 
 from cocogames.config import plugins
 from cocogames.network import NetworkBackend
@@ -19,9 +22,9 @@ from cocogames.network import NetworkBackend
 __all__ = ["ProcessBackend"]
 
 
-def _serve(conn, plugin_data) -> None:  # pragma: no cover - runs in the child
+def _serve(conn) -> None:  # pragma: no cover - runs in the child
     from cocogames.network import make_backend
-    plugins.restore(plugin_data)
+    plugins.restore(conn.recv())
     backend = None
     while True:
         try:
@@ -55,12 +58,14 @@ class ProcessBackend(NetworkBackend):
     :meth:`rebuild` for every episode, ended by :meth:`shutdown`)."""
 
     def __init__(self, scenario):
-        ctx = mp.get_context("spawn")  # a fresh interpreter: no inherited NS-3 or thread state
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child, plugins.snapshot()), daemon=True,
-                                 name="cocogames-backend")
-        self._proc.start()
-        child.close()
+        # a fresh interpreter (no inherited NS-3 or thread state), started as a module so that
+        # the caller's script is not imported again, as multiprocessing's spawn would
+        ours, theirs = socket.socketpair()
+        self._proc = subprocess.Popen([sys.executable, "-m", __name__, str(theirs.fileno())],
+                                      pass_fds=(theirs.fileno(),))
+        theirs.close()
+        self._conn = Connection(ours.detach())
+        self._conn.send(plugins.snapshot())
         self.rebuild(scenario)
 
     def rebuild(self, scenario) -> None:
@@ -77,7 +82,7 @@ class ProcessBackend(NetworkBackend):
             status, out = self._conn.recv()
         except (EOFError, OSError, BrokenPipeError) as exc:
             raise RuntimeError(f"the {self.__dict__.get('name') or 'network'} backend's "
-                               f"process died (exit code {self._proc.exitcode})") from exc
+                               f"process died (exit code {self._proc.poll()})") from exc
         if status == "error":
             raise out
         return out
@@ -96,7 +101,7 @@ class ProcessBackend(NetworkBackend):
 
     def close(self) -> None:
         """Close the child's backend (the process stays for the next :meth:`rebuild`)."""
-        if self._proc is not None and self._proc.is_alive():
+        if self._proc is not None and self._proc.poll() is None:
             self._call("close")
 
     def shutdown(self) -> None:
@@ -104,14 +109,15 @@ class ProcessBackend(NetworkBackend):
         if self._proc is None:
             return
         try:
-            if self._proc.is_alive():
+            if self._proc.poll() is None:
                 self._call("exit")
         except RuntimeError:
             pass
-        self._proc.join(timeout=10)
-        if self._proc.is_alive():
+        try:
+            self._proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
             self._proc.kill()
-            self._proc.join()
+            self._proc.wait()
         self._conn.close()
         self._proc = None
 
@@ -120,3 +126,7 @@ class ProcessBackend(NetworkBackend):
             self.shutdown()
         except Exception:
             pass
+
+
+if __name__ == "__main__":  # pragma: no cover - the child
+    _serve(Connection(int(sys.argv[1])))
