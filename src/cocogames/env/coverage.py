@@ -446,13 +446,14 @@ class CocoCoverageEnv(ParallelEnv):
             if not 0 <= k < space.n:
                 return f"{k} is outside Discrete({space.n}) (0..{space.n - 1})", None
             return None, self.accelerations[k]
-        what = "acceleration (m/s²)" if self.action_mode == "continuous" else "velocity (m/s)"
+        what = ("an acceleration (m/s²)" if self.action_mode == "continuous"
+                else "a velocity (m/s)")
         try:
             arr = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError):
-            return f"{value!r} is not a {what} [x, y]", None
+            return f"{value!r} is not {what} [x, y]", None
         if arr.shape != (2,):
-            return f"a {what} has shape (2,), got {arr.shape}", None
+            return f"{what} has shape (2,), got {arr.shape}", None
         if not np.all(np.isfinite(arr)):
             return f"{arr.tolist()} is not finite", None
         if np.any(arr < space.low) or np.any(arr > space.high):
