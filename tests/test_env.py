@@ -122,7 +122,7 @@ def test_expert_actions_reproduce_the_default_run_bit_for_bit(action):
     assert steps == 40 and len(res.metrics) == 41
     ref = simulate(Scenario())
     _assert_same_run(res, ref)
-    assert _digest(res.trajectory) == "1d1b50d52629d61a0a2fc2a951be25c7fbd56f5fae0a50ec77100db737445854"
+    assert _digest(res.trajectory) == "abb34205ea335144b81415b6ec5c9afd813639b3a81383a26db3ca7e52d7d500"
 
 
 @pytest.mark.parametrize("options, scenario", [

@@ -253,13 +253,13 @@ class CocoCoverageEnv(ParallelEnv):
         try:
             self.sim.apply(decision, stage_time)
             self._observe()
+            last = self.sim.stage == self.scenario.n_stages - 1
+            obs, infos = self._observations(), self._infos()
+            rewards = {a: float(r) for a, r in zip(self.agents, self._rewards())}
+            if last:
+                self._finish()
         except Exception as exc:  # the run cannot go on: end it for every agent
             return self._fail(exc)
-        last = self.sim.stage == self.scenario.n_stages - 1
-        obs, infos = self._observations(), self._infos()
-        rewards = {a: float(r) for a, r in zip(self.agents, self._rewards())}
-        if last:
-            self._finish()
         terminations = dict.fromkeys(self.agents, False)
         truncations = dict.fromkeys(self.agents, last)
         if last:
@@ -273,7 +273,10 @@ class CocoCoverageEnv(ParallelEnv):
         agents = self.agents
         obs, infos = self._last_obs, self._last_infos
         self.agents = []
-        self._close_run()
+        try:
+            self._close_run(keep=True)  # the episode so far stays readable
+        except Exception:  # a backend that failed may fail to close too
+            pass
         return (obs, dict.fromkeys(agents, 0.0), dict.fromkeys(agents, True),
                 dict.fromkeys(agents, False), infos)
 
