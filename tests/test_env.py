@@ -495,3 +495,23 @@ def test_ns3_pettingzoo_tests_and_expert_reproduction(ns3_information):
         information__mode=ns3_information)))
     made = iter([env])  # the seed test's first environment is this one (one NS-3 start less)
     parallel_seed_test(lambda: next(made, None) or make())
+
+
+def test_process_backend_gives_the_in_process_answers():
+    """Oracle: a seeded golden run: the analytic backend run in a child process
+    (``isolate_backend=True``) gives the in-process run bit for bit, a second episode reuses
+    the child, and a child that died is replaced at the next reset."""
+    env = parallel_env(duration=4.0, isolate_backend=True)
+    res, _ = _play_expert(env, seed=1)
+    _assert_same_run(res, simulate(Scenario(duration=4.0, seed=1)))
+    host = env._host
+    res, _ = _play_expert(env, seed=2)
+    assert env._host is host
+    _assert_same_run(res, simulate(Scenario(duration=4.0, seed=2)))
+    host._proc.kill()
+    host._proc.wait()
+    res, _ = _play_expert(env, seed=1)
+    assert env._host is not host and env._host.alive
+    _assert_same_run(res, simulate(Scenario(duration=4.0, seed=1)))
+    env.close()
+    assert env._host is None and not host.alive

@@ -228,11 +228,17 @@ class CocoCoverageEnv(ParallelEnv):
             raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
         seed = int(seed)
         self._next_seed = seed + 1
-        self._close_run()
+        try:
+            self._close_run()
+        except Exception:  # the old run is discarded; a backend that failed may not close
+            self.sim = None
         sc = self.scenario.replace(seed=seed)
         backend = None
         if self.isolate_backend:
             from .isolation import ProcessBackend
+            if self._host is not None and not self._host.alive:  # its process died: a new one
+                self._host.shutdown()
+                self._host = None
             if self._host is None:
                 self._host = ProcessBackend(sc)
             else:

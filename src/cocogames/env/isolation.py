@@ -74,6 +74,11 @@ class ProcessBackend(NetworkBackend):
                          scenario.stage_period)
         self.name, self.carries_messages = self._call("build", scenario)
 
+    @property
+    def alive(self) -> bool:
+        """Whether the child process is running."""
+        return self._proc is not None and self._proc.poll() is None
+
     def _call(self, method: str, *args):
         if self._proc is None:
             raise RuntimeError("the backend's process was shut down")
