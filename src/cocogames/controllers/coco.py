@@ -106,13 +106,17 @@ class CocoController(Controller):
         members come from the neighbour lists they sent (and i's own), i's own row from its
         routing table, so that i's neighbours in the game are exactly ``N_i``."""
         view = obs.view(i)
-        k = self.game.hop_limit
-        sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= k)   # includes i (0 hops)
-        sel = sel[np.argsort(sel != 0, kind="stable")]
+        sel = self.local_rows(obs, i, view)
         ids = view.ids[sel]
         hops = hop_counts_from_links(view.links)[np.ix_(sel, sel)]
         hops[0, :] = hops[:, 0] = obs.hop_counts[i, ids]  # N_i: exactly the members
         return ids, view.pos[sel], view.vel[sel], hops
+
+    def local_rows(self, obs: Observation, i: int, view) -> np.ndarray:
+        """The rows of UAV i's ``view`` that are members of its game, i first (the UAVs within
+        ``hop_limit`` hops in i's routing table that i holds a fresh belief of)."""
+        sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= self.game.hop_limit)  # i: 0 hops
+        return sel[np.argsort(sel != 0, kind="stable")]
 
     def _act_from_beliefs(self, obs: Observation) -> Decision:
         n = obs.n_uavs
