@@ -37,11 +37,12 @@ def written(short_run, tmp_path):
 
 def test_manifest_names_the_scenario_version_backend_and_every_file(short_run, written):
     """Oracle: the files on disk: the manifest lists every other file with its size and
-    SHA-256 (recomputed here), the resolved scenario's hash, the backend, and partial = False."""
+    SHA-256 (recomputed here) but the views coco report rebuilds (report.html, by name), the
+    resolved scenario's hash, the backend, and partial = False."""
     import hashlib
     m = read_manifest(written)
     names = {p.name for p in written.iterdir()} - {"manifest.json"}
-    assert set(m["files"]) == names
+    assert set(m["files"]) == names - {"report.html"} and m["views"] == ["report.html"]
     for name, entry in m["files"].items():
         data = (written / name).read_bytes()
         assert entry == {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}

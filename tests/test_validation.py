@@ -16,6 +16,7 @@ from cocogames.config import (
     ConfigError,
     DiskParams,
     GameParams,
+    InformationParams,
     NetworkParams,
     Ns3Params,
     RoiParams,
@@ -26,7 +27,7 @@ from cocogames.config.scenario import read_scenario_file
 
 SECTIONS = {"swarm": SwarmParams, "ues": UeParams, "game": GameParams, "channel": ChannelParams,
             "roi": RoiParams, "network": NetworkParams, "disk": DiskParams,
-            "adaptive": AdaptiveParams, "ns3": Ns3Params}
+            "adaptive": AdaptiveParams, "ns3": Ns3Params, "information": InformationParams}
 
 
 @pytest.mark.parametrize("make,key", [

@@ -60,7 +60,7 @@ CASES = [
     ("cell-size", RUN, {T: "[roi]\ncell_size = 0.01\n"}, "roi.cell_size = 0.01"),
     ("basis", RUN, {T: "[scenario]\ncontroller = \"adaptive\"\n[adaptive]\n"
                        "basis_per_axis = 2000\n"}, "adaptive.basis_per_axis = 2000"),
-    ("huge-roi", RUN, {T: "[ues]\nspread = [1e5, 1e5]\n"}, "roi.cell_size"),
+    ("huge-roi", RUN, {T: "[ues]\nspread = [1e5, 1e5]\n"}, "ues.spread = [100000.0, 100000.0]"),
     ("duration-1e9", RUN, {T: "[scenario]\nduration = 1e9\n"}, "scenario.duration"),
     ("dt-1e-7", RUN, {T: "[scenario]\ndt = 1e-7\n"}, "scenario.dt = 1e-07"),
     ("stage-1e-6", RUN, {T: "[scenario]\nstage_period = 1e-6\ndt = 1e-6\n"},

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from cocogames.config import PRESETS, ConfigError
-from cocogames.config.sections import COVERAGE_MODES, SOLVE_MODES
+from cocogames.config.sections import COVERAGE_MODES, INFORMATION_MODES, SOLVE_MODES
 
 CONTEXT = dict(help_option_names=["-h", "--help"], max_content_width=100)
 
@@ -90,7 +90,7 @@ def main():
 
 
 def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit, coverage,
-                           solve, controller, backend):
+                           solve, controller, backend, information=None):
     """The scenario of ``coco run``: command line > file > preset defaults, everywhere. The
     options are laid over the file's own tables before anything is resolved, so a preset
     (from the file or ``--preset``) fills only what neither sets."""
@@ -100,7 +100,7 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
                        ("controller", controller), ("backend", backend),
                        ("swarm.n_uavs", uavs), ("ues.n_ues", ues),
                        ("game.hop_limit", hop_limit), ("game.coverage", coverage),
-                       ("game.solve", solve)):
+                       ("game.solve", solve), ("information.mode", information)):
         if value is not None:
             section, _, name = key.rpartition(".")
             overrides.setdefault(section or "scenario", {})[name] = value
@@ -131,6 +131,9 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
               help="Controller.")
 @click.option("--backend", type=str, cls=_LazyHelpOption, help_factory=_backend_help,
               help="Network model.")
+@click.option("--information", type=click.Choice(list(INFORMATION_MODES)),
+              help="What each UAV knows of the others: the state messages that reached it over "
+                   "the network, or the truth (the ablation).  [default: network]")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               help="Output folder.  [default: runs/<timestamp>]")
 @click.option("--force", is_flag=True,
@@ -139,8 +142,11 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
               help="Run even if the preflight estimate says it will take over half an hour "
                    "or half the memory.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar or table.")
+@click.option("--animate", is_flag=True,
+              help="Also write trajectory.mp4 (one frame per stage, 5 stages per second of "
+                   "video; trajectory.gif where ffmpeg cannot run).")
 def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
-        backend, out, force, yes, quiet):
+        backend, information, out, force, yes, quiet, animate):
     """Fly one scenario and write its results.
 
     With no arguments: the stationary scenario, 5 UAVs, 5 UEs, analytic network, distributed
@@ -149,10 +155,11 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
     take a built-in name or a class of your own as package.module:Class (a module in the
     current folder works too); config.toml records it that way, so the file replays.
 
-    Writes config.toml, metrics.parquet, trajectory.parquet, summary.json, trajectory.png,
-    rss.png and manifest.json into the output folder, which appears whole when the run is
-    done. Ctrl-C stops after the current stage and writes the stages done, marked partial
-    (exit status 130); a second Ctrl-C stops at once and writes nothing.
+    Writes config.toml, metrics.parquet, trajectory.parquet, links.parquet, summary.json,
+    trajectory.png, rss.png, network.png, report.html (open it in a browser) and
+    manifest.json into the output folder, which appears whole when the run is done. Ctrl-C
+    stops after the current stage and writes the stages done, marked partial (exit status
+    130); a second Ctrl-C stops at once and writes nothing.
     """
     from rich.console import Console
 
@@ -161,7 +168,7 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
     from cocogames.sim.simulator import Simulator
 
     scenario = _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
-                                      coverage, solve, controller, backend)
+                                      coverage, solve, controller, backend, information)
     out = Path(out) if out is not None else default_output_dir()
     console = Console(stderr=True, quiet=quiet)
     check_output_dir(out)  # refuse before spending any time
@@ -180,6 +187,9 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
                 click.echo("interrupted before the first stage; nothing written", err=True)
                 raise SystemExit(EXIT_INTERRUPTED)
             result.write(out, force=force)
+            if animate and not stop.requested:  # issue 14: the video, then the report again
+                from cocogames.apps.media import animate_with_progress
+                animate_with_progress(result, out, console, quiet)
     if result.partial:
         sc = result.scenario
         click.echo(f"interrupted at t = {result.metrics['t'].iloc[-1]:g} s after "
@@ -309,13 +319,32 @@ def _print_summary(console, result, out):
         ("connected pairs (final / min)",
          f"{s['final_connected_fraction']:.0%} / {s['min_connected_fraction']:.0%}"),
         ("mean UAV speed, last 5 s", f"{s['mean_speed_last_5s']:.2f} m/s"),
+        ("information", s["information"]),
+        ("state messages delivered", "-" if s["mean_delivery_ratio"] is None
+         else f"{s['mean_delivery_ratio']:.0%}"),
+        ("information age, mean / max", "-" if s["mean_info_age_s"] is None
+         else f"{s['mean_info_age_s']:.2f} / {s['max_info_age_s']:.2f} s"),
         ("mean stage time", f"{1000 * s['mean_stage_time_s']:.1f} ms"),
         ("wall time", f"{s['wall_time_s']:.1f} s"),
     ]
     for k, v in rows:
         table.add_row(k, v)
     console.print(table)
-    console.print(f"Results in [bold]{escape(out)}[/bold]")
+    console.print(f"Results in [bold]{escape(out)}[/bold] (open report.html)")
+
+
+# --- issue 14: coco report
+@main.command(context_settings=CONTEXT, short_help="Rebuild a run folder's report.html.")
+@click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--animate", is_flag=True, help="Also write trajectory.mp4 (GIF without ffmpeg).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def report(run_dir, animate, quiet):
+    """Rebuild RUN_DIR/report.html (and with --animate the video) from a run folder's files."""
+    from rich.console import Console
+
+    from cocogames.apps.media import rebuild_report
+    click.echo(rebuild_report(run_dir, animate, Console(stderr=True, quiet=quiet), quiet))
+# ---
 
 
 @main.command(context_settings=CONTEXT, short_help="Time the stage game and a default run.")
@@ -386,11 +415,13 @@ def bench(quick, json_path, plot_path, repeats):
                    "whose files are intact, redo every other.")
 @click.option("--duration-factor", type=click.FloatRange(min=0, min_open=True), default=1.0,
               show_default=True, help="Scale the 40 s / 80 s durations (for quick checks).")
+@click.option("--information", type=click.Choice(list(INFORMATION_MODES)), default="network",
+              show_default=True, help="What each UAV knows of the others in every run.")
 @click.option("--yes", "-y", is_flag=True,
               help="Run even if the preflight estimate says it will take over half an hour.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 def reproduce(figures, trials, backend, workers, ray_address, out, resume, duration_factor,
-              yes, quiet):
+              information, yes, quiet):
     """Regenerate the experiments of the paper's Section V (Figs. 2-6).
 
     Every run is written under OUT/runs/<experiment>/<config>/seed-<s>/ in the format of
@@ -448,7 +479,8 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
                 bar.update(task, advance=1, failed=counts["failed"])
 
             result = R.reproduce(out, chosen, trials, backend, workers, ray_address, resume,
-                                 duration_factor, progress, on_plan, stop=stop)
+                                 duration_factor, progress, on_plan, information=information,
+                                 stop=stop)
     except R.Interrupted as exc:
         _say_redone(redone)
         finished = sum(o.ok for o in exc.outcomes)

@@ -25,6 +25,7 @@ from .sections import (
     ChannelParams,
     DiskParams,
     GameParams,
+    InformationParams,
     NetworkParams,
     Ns3Params,
     RoiParams,
@@ -112,6 +113,7 @@ class Scenario:
     channel: ChannelParams = field(default_factory=ChannelParams)
     roi: RoiParams = field(default_factory=RoiParams)
     network: NetworkParams = field(default_factory=NetworkParams)
+    information: InformationParams = field(default_factory=InformationParams)
     disk: DiskParams = field(default_factory=DiskParams)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     ns3: Ns3Params = field(default_factory=Ns3Params)
@@ -128,7 +130,8 @@ class Scenario:
         check(isinstance(self.seed, int) and self.seed >= 0, "scenario.seed",
               f"must be a whole number >= 0, got {self.seed}")
         check(self.stage_period > 0, "scenario.stage_period", "must be > 0 s")
-        check(0 < self.dt <= self.stage_period, "scenario.dt", "must be in (0, stage_period]")
+        check(0 < self.dt <= self.stage_period, "scenario.dt",
+              f"must be in (0, stage_period = {self.stage_period:g} s], got {self.dt:g}")
         _check_dt_divides_stage(self.dt, self.stage_period)
         for key in ("controller", "backend"):
             value = getattr(self, key)
@@ -137,6 +140,11 @@ class Scenario:
         if self.swarm.spacing is None:
             object.__setattr__(self, "swarm", dataclasses.replace(self.swarm,
                                                                   spacing=preset.spacing))
+        info = self.information
+        if info.period is None or info.max_age is None:
+            object.__setattr__(self, "information", dataclasses.replace(
+                info, period=self.stage_period if info.period is None else info.period,
+                max_age=3.0 * self.stage_period if info.max_age is None else info.max_age))
         n_ues, spread = preset.ue_defaults(self.swarm.n_uavs)
         ues = {k: v for k, v in (("n_ues", n_ues), ("spread", spread),
                                  ("motion", preset.ue_motion))

@@ -2,8 +2,11 @@
 
 It records the fully resolved scenario (and its SHA-256), the package version, the
 controller and backend, whether the run is partial (interrupted: ``stages_done`` of
-``n_stages``), and the size and SHA-256 of every other file of the folder. It is written last,
-inside the staged folder, so a folder with a manifest was written whole.
+``n_stages``), and the size and SHA-256 of every other file of the folder but its *views*
+(``report.html`` and the video, which ``coco report`` rebuilds from the other files, so they
+may change after the run; they are listed by name). It is written inside the staged folder,
+after the data files and before the views (so that the run's page lists it), and the folder
+is moved into place whole.
 
 :func:`check_run` says why a folder cannot stand for a given scenario (another scenario,
 another version, partial, a file missing, changed or truncated), or None when it can:
@@ -21,12 +24,14 @@ from cocogames.config import Scenario
 
 from .files import write_json
 
-__all__ = ["MANIFEST", "FORMAT", "package_version", "scenario_digest", "file_digest",
+__all__ = ["MANIFEST", "FORMAT", "VIEWS", "package_version", "scenario_digest", "file_digest",
            "write_manifest", "read_manifest", "check_run"]
 
 MANIFEST = "manifest.json"
 #: the manifest layout's version
 FORMAT = 1
+#: files rebuilt from the others after a run (``coco report``, ``--animate``): no checksum
+VIEWS = ("report.html", "trajectory.mp4", "trajectory.gif")
 
 
 def package_version() -> str:
@@ -57,12 +62,18 @@ def file_digest(path) -> str:
 
 
 def write_manifest(folder, scenario: Scenario, *, partial: bool = False,
-                   stages_done: int | None = None) -> dict:
-    """Write ``folder/manifest.json`` over every other file now in ``folder``; returns it."""
+                   stages_done: int | None = None, views=()) -> dict:
+    """Write ``folder/manifest.json`` over every other file now in ``folder`` (the
+    :data:`VIEWS` by name only; ``views`` names views still to be written); returns it."""
     folder = Path(folder)
-    files = {}
+    files, views = {}, sorted(views)
     for p in sorted(folder.iterdir()):
-        if p.is_file() and p.name != MANIFEST and not p.name.startswith("."):
+        if not p.is_file() or p.name == MANIFEST or p.name.startswith("."):
+            continue
+        if p.name in VIEWS:
+            if p.name not in views:
+                views.append(p.name)
+        else:
             files[p.name] = {"bytes": p.stat().st_size, "sha256": file_digest(p)}
     manifest = {
         "format": FORMAT,
@@ -78,6 +89,7 @@ def write_manifest(folder, scenario: Scenario, *, partial: bool = False,
         "scenario_sha256": scenario_digest(scenario),
         "scenario": scenario.to_dict(),
         "files": files,
+        "views": sorted(views),
     }
     write_json(folder / MANIFEST, manifest)
     return manifest
@@ -134,8 +146,10 @@ def check_run(folder, scenario: Scenario | None = None, required=(),
                 f"{manifest.get('n_stages')} stages)")
     files = manifest.get("files") or {}
     for name in required:
-        if name not in files:
+        if name not in files and name not in (manifest.get("views") or []):
             return f"{name} is not in the manifest"
+        if name in (manifest.get("views") or []) and not (folder / name).is_file():
+            return f"{name} is missing"
     for name, entry in files.items():
         p = folder / name
         if not p.is_file():

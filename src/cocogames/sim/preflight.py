@@ -176,6 +176,9 @@ def estimate(sc: Scenario) -> Estimate:
     R_game = min(R, 2.0 * R / spots)
     basis = float(sc.adaptive.basis_per_axis) ** 2 if adaptive else 0.0
     d_R, d_box = _roi_cells(d)
+    # the ROI's cells grow with a finer grid or a wider UE spread: blame the one that moved
+    cell_growth = (d.roi.cell_size / sc.roi.cell_size) ** 2
+    roi_factors = [("roi.cell_size", cell_growth, 1.0), ("ues.spread", R / cell_growth, d_R)]
     d_P = _players(d)
     d_A = float(_actions(d))
 
@@ -204,7 +207,7 @@ def estimate(sc: Scenario) -> Estimate:
     duration_factor = ("scenario.duration", sc.duration, d.duration)
     if main == "game":
         time_key = _blame(sc, [("swarm.n_uavs", n * P * P, d.swarm.n_uavs * d_P * d_P),
-                               ("roi.cell_size", R, d_R), ("swarm.accel_step", A * A, d_A ** 2),
+                               *roi_factors, ("swarm.accel_step", A * A, d_A ** 2),
                                duration_factor, stage_factor])
         detail = (f"{games:.0f} local games of about {P:.0f} UAVs over {R:.3g} cells and "
                   f"{A:.0f} actions")
@@ -213,7 +216,7 @@ def estimate(sc: Scenario) -> Estimate:
                                stage_factor])
         detail = f"routes among {n:.0f} UAVs"
     elif main == "metric":
-        time_key = _blame(sc, [("swarm.n_uavs", n * n, 25.0), ("roi.cell_size", box, d_box),
+        time_key = _blame(sc, [("swarm.n_uavs", n * n, 25.0), *roi_factors,
                                duration_factor, stage_factor])
         detail = f"{n:.0f} UAVs over {R:.3g} ROI cells"
     elif main == "steps":
@@ -246,12 +249,11 @@ def estimate(sc: Scenario) -> Estimate:
         memory_key, mdetail = "swarm.n_uavs", f"{n:.0f} x {n:.0f} network matrices"
     elif biggest in ("tables", "pairs"):
         memory_key = _blame(sc, [("swarm.accel_step", A * A, d_A ** 2),
-                                 ("swarm.n_uavs", n * P, d.swarm.n_uavs * d_P),
-                                 ("roi.cell_size", R, d_R)])
+                                 ("swarm.n_uavs", n * P, d.swarm.n_uavs * d_P), *roi_factors])
         mdetail = (f"{A:.0f} actions per UAV, local games of about {P:.0f} UAVs over "
                    f"{R:.3g} cells")
     elif biggest == "roi":
-        memory_key = _blame(sc, [("roi.cell_size", box, d_box), ("swarm.n_uavs", n, 5.0)])
+        memory_key = _blame(sc, [*roi_factors, ("swarm.n_uavs", n, 5.0)])
         mdetail = f"a ROI grid of {box:.3g} cells of {sc.roi.cell_size:g} m"
     else:
         memory_key = "adaptive.basis_per_axis"
@@ -262,12 +264,17 @@ def estimate(sc: Scenario) -> Estimate:
 #: keys whose larger values make a run cheaper
 _RAISE = ("roi.cell_size", "swarm.accel_step", "scenario.stage_period", "scenario.dt",
           "swarm.spacing")
+#: keys to bring closer to their defaults rather than raise or lower
+_NARROW = ("ues.spread",)
 
 
 def advice(sc: Scenario, key: str) -> tuple[str, str]:
     """``"swarm.n_uavs = 1000000000 ... lower it"`` parts for a message: the key, its value,
     and which way to change it."""
-    return f"{key} = {value_of(sc, key)}", ("raise it" if key in _RAISE else "lower it")
+    value = value_of(sc, key)
+    value = list(value) if isinstance(value, tuple) else value
+    change = "raise it" if key in _RAISE else "narrow it" if key in _NARROW else "lower it"
+    return f"{key} = {value}", change
 
 
 def check_fits(sc: Scenario, memory_limit: float | None = None) -> Estimate:

@@ -1,7 +1,8 @@
 """A finished run (:class:`SimulationResult`) and its files: ``config.toml``,
-``metrics.parquet``, ``trajectory.parquet``,
-``summary.json``, ``trajectory.png``, ``rss.png`` and ``manifest.json``; the folder is written
-into a temporary sibling and moved into place as a whole."""
+``metrics.parquet``, ``trajectory.parquet``, ``links.parquet``,
+``summary.json``, ``trajectory.png``, ``rss.png``, ``network.png``, ``report.html`` and
+``manifest.json``; the folder is written into a temporary sibling and moved into place as a
+whole."""
 
 from __future__ import annotations
 
@@ -25,7 +26,12 @@ from cocogames.models.roi import Roi
 __all__ = ["RUN_FILES", "SimulationResult", "write_run", "run_is_complete", "load_run"]
 
 RUN_FILES = ("config.toml", "metrics.parquet", "trajectory.parquet", "summary.json",
-             "trajectory.png", "rss.png", MANIFEST)
+             "trajectory.png", "rss.png", "network.png")
+# --- run report (issue 14): the routing links and the page; figures=False runs skip the page
+RUN_FILES += ("links.parquet", "report.html")
+_FIGURE_FILES = ("trajectory.png", "rss.png", "network.png", "report.html")
+# ---
+RUN_FILES += (MANIFEST,)
 
 
 @dataclass
@@ -37,9 +43,11 @@ class SimulationResult:
     scenario : Scenario
     metrics : pandas.DataFrame, one row per stage, columns :data:`cocogames.sim.metrics.METRIC_COLUMNS`
     trajectory : pandas.DataFrame, one row per agent per stage: ``t, kind, id, x, y, z, vx, vy``
-    final_links : ``[n, n]`` bool, the last stage's one-hop links
+    final_links : ``[n, n]`` bool, the last stage's instantaneous one-hop links
     rois : list of Roi, one per stage
     wall_time_s : float
+    links : pandas.DataFrame or None, the routing view's one-hop links of every stage:
+        ``t, i, j`` with ``i < j`` (``links.parquet``; what the connectivity metrics use)
     partial : bool
         The run was stopped before its last stage (``metrics`` holds the stages done).
     """
@@ -50,6 +58,7 @@ class SimulationResult:
     final_links: np.ndarray
     rois: list = field(repr=False)
     wall_time_s: float = 0.0
+    links: pd.DataFrame | None = None
     partial: bool = False
 
     def summary(self) -> dict:
@@ -76,6 +85,12 @@ class SimulationResult:
             "mean_stage_time_s": float(m["stage_time_s"].mean()),
             "mean_speed_last_5s": float(tail["mean_speed"].mean()),
             "all_converged": bool(m["converged"].fillna(True).astype(bool).all()),
+            "information": self.scenario.information.mode,
+            "mean_delivery_ratio": _mean(m, "delivery_ratio"),
+            "mean_info_age_s": _mean(m, "mean_info_age_s"),
+            "max_info_age_s": _max(m, "max_info_age_s"),
+            "mean_belief_error_m": _mean(m, "mean_belief_error_m"),
+            "mean_decision_agreement": _mean(m, "decision_agreement"),
             "wall_time_s": float(self.wall_time_s),
             "final_links": np.argwhere(np.triu(self.final_links)).tolist(),
             "partial": bool(self.partial),
@@ -86,40 +101,62 @@ class SimulationResult:
         return write_run(self, out_dir, force=force)
 
 
-def write_run(result, out_dir, force: bool = False, figures: bool = True) -> Path:
+def _mean(m, column):
+    """Mean of a metrics column over the stages where it is defined (None if never)."""
+    v = m[column].dropna() if column in m else []
+    return float(v.mean()) if len(v) else None
+
+
+def _max(m, column):
+    v = m[column].dropna() if column in m else []
+    return float(v.max()) if len(v) else None
+
+
+def write_run(result, out_dir, force: bool = False, figures: bool = True,
+              plotly_js: str | None = None) -> Path:
     """Write every output of ``result`` (a :class:`SimulationResult`) into ``out_dir``.
 
     The files go into a temporary sibling folder, ``manifest.json`` (checksums of the others,
-    the resolved scenario, partial or not) last, and the folder is then moved into place as a
+    the resolved scenario, partial or not) after the data and figures and before the page
+    (a view, which ``coco report`` rebuilds), and the folder is then moved into place as a
     whole: an existing ``out_dir`` is refused unless ``force``, and replaced as a whole if
-    it is. A failure (a full disk) leaves ``out_dir`` as it was.
+    it is. A failure (a full disk) leaves ``out_dir`` as it was. ``plotly_js``: where
+    ``report.html`` finds plotly.js (None: embedded; a relative URL: a shared copy).
     """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cocogames.io.plots import plot_rss, plot_trajectory
+    from cocogames.io.plots import plot_network, plot_rss, plot_trajectory
 
     with staged_output_dir(out_dir, force=force) as out:
         write_text(out / "config.toml", scenario_to_toml(result.scenario))
         write_parquet(out / "metrics.parquet", result.metrics)
         write_parquet(out / "trajectory.parquet", result.trajectory)
+        if result.links is not None:
+            write_parquet(out / "links.parquet", result.links)
         if figures:
-            for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss)):
+            for name, draw in (("trajectory.png", plot_trajectory), ("rss.png", plot_rss),
+                               ("network.png", plot_network)):
                 fig = draw(result)
                 try:
                     save_figure(out / name, fig)
                 finally:
                     plt.close(fig)
-        write_json(out / "summary.json", result.summary())
+        summary = result.summary()
+        write_json(out / "summary.json", summary)
         write_manifest(out, result.scenario, partial=getattr(result, "partial", False),
-                       stages_done=len(result.metrics))
+                       stages_done=len(result.metrics),
+                       views=("report.html",) if figures else ())
+        if figures:  # --- run report (issue 14); a view, rebuilt by coco report
+            from cocogames.io.report import write_report
+            write_report(out, result, summary, plotly_js=plotly_js)
     return Path(out_dir)
 
 
 def run_is_complete(out_dir, figures: bool = True) -> bool:
     """Whether ``out_dir`` holds every file of a finished run."""
-    names = RUN_FILES if figures else tuple(n for n in RUN_FILES if not n.endswith(".png"))
+    names = RUN_FILES if figures else tuple(n for n in RUN_FILES if n not in _FIGURE_FILES)
     return all((Path(out_dir) / n).is_file() for n in names)
 
 
@@ -127,7 +164,8 @@ def load_run(out_dir):
     """Read a run folder back into a :class:`SimulationResult`.
 
     The ROIs of the first and last stage are rebuilt from the recorded UE positions (the ROI is
-    a deterministic function of them); the others are not kept.
+    a deterministic function of them); the others are not kept. ``links`` is None for a run
+    written before ``links.parquet`` existed.
     """
     import json
 
@@ -144,5 +182,7 @@ def load_run(out_dir):
     ue = traj[traj["kind"] == "ue"]
     rois = [Roi.from_ue_positions(ue[ue["t"] == t][["x", "y"]].to_numpy(), r.cell_size, r.level,
                                   r.sigma_min) for t in (ue["t"].min(), ue["t"].max())]
+    routing = (pd.read_parquet(out / "links.parquet") if (out / "links.parquet").is_file()
+               else None)
     return SimulationResult(scenario, metrics, traj, links, rois, summary.get("wall_time_s", 0.0),
-                            partial=bool(summary.get("partial", False)))
+                            links=routing, partial=bool(summary.get("partial", False)))

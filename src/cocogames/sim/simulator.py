@@ -26,6 +26,7 @@ from cocogames.world.ues import make_ue_motion
 
 from . import metrics as M
 from .checks import check_decision
+from .messages import MessageLayer
 from .preflight import check_fits
 from .result import SimulationResult
 
@@ -59,8 +60,15 @@ class Simulator:
         self.traj: list[tuple] = []
         self.rois: list[Roi] = []
         self.links = np.zeros((scenario.swarm.n_uavs,) * 2, dtype=bool)
+        #: per stage, the routing view's one-hop pairs ``[L, 2]`` (i < j); see ``links.parquet``
+        self.routing_links: list[np.ndarray] = []
         #: the last stage's wall time per part, s: roi, network, controller, metrics
         self.timings: dict[str, float] = {}
+        self._observed = None  # (obs, net, roi, roi time, network time) between the halves
+        self.messages = (MessageLayer(scenario, self.backend)
+                         if scenario.information.mode == "network" else None)
+        if self.messages is not None:  # a first round at the start state, before stage 0
+            self.messages.send_initial(self.uav_pos, self.uav_vel)
 
     @property
     def done(self) -> bool:
@@ -68,6 +76,18 @@ class Simulator:
 
     def step(self) -> dict:
         """Run one stage; returns its metrics row."""
+        obs = self.observe()
+        t2 = time.perf_counter()
+        decision = self.controller.act(obs)
+        return self.apply(decision, time.perf_counter() - t2)
+
+    # --- the two halves of step(): an environment (cocogames.env) decides in between ---------
+
+    def observe(self) -> Observation:
+        """The first half of :meth:`step`: the stage's ROI, routing view and knowledge, as the
+        controller sees them. Follow it with :meth:`apply` of a decision for this stage."""
+        if self._observed is not None:
+            raise RuntimeError("observe() twice: apply() a decision for this stage first")
         sc = self.scenario
         r = sc.roi
         t0 = time.perf_counter()
@@ -75,21 +95,37 @@ class Simulator:
         t1 = time.perf_counter()
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
+        self.routing_links.append(M.one_hop_pairs(net.hop_counts))
+        knowledge = None
+        if self.messages is not None:
+            knowledge = self.messages.knowledge(self.t, net, self.uav_pos, self.uav_vel)
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
                           roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
-                          v_max=sc.swarm.v_max)
-        t2 = time.perf_counter()
-        decision = self.controller.act(obs)
+                          v_max=sc.swarm.v_max, knowledge=knowledge)
+        self._observed = (obs, net, roi, t1 - t0, time.perf_counter() - t1)
+        return obs
+
+    def apply(self, decision: Decision, stage_time: float = float("nan")) -> dict:
+        """The second half of :meth:`step`: record the stage observed last with ``decision``
+        (its metrics row and trajectory rows) and, but at the last stage, fly it. ``stage_time``
+        (s) is the time the decision took, the ``stage_time_s`` metric. Returns the row."""
+        if self._observed is None:
+            raise RuntimeError("apply() without observe(): observe the stage first")
+        obs, net, roi, t_roi, t_net = self._observed
+        self._observed = None
+        sc = self.scenario
         t3 = time.perf_counter()
         check_decision(decision, self.controller, self.stage, self.t, sc.swarm.n_uavs)
-        stage_time = t3 - t2
         row = self._metrics_row(obs, net, decision, stage_time)
-        self.timings = {"roi": t1 - t0, "network": t2 - t1, "controller": stage_time,
+        self.timings = {"roi": t_roi, "network": t_net, "controller": stage_time,
                         "metrics": time.perf_counter() - t3}
         self.rows.append(row)
         self.rois.append(roi)
         self._record_trajectory()
         if self.stage < sc.n_stages - 1:
+            if self.messages is not None:  # this stage's round, from the states along it
+                self.messages.send_stage(self.t, net, self.uav_pos, self.uav_vel, decision,
+                                         self.controller.beacon_payload())
             self._advance(decision)
         self.stage += 1
         self.t = self.stage * sc.stage_period
@@ -104,21 +140,25 @@ class Simulator:
         sc = self.scenario
         hop_counts = decision.hop_counts if decision.hop_counts is not None else net.hop_counts
         hop_limit = decision.hop_limit if decision.hop_limit is not None else sc.game.hop_limit
-        payoff = payoff_at_positions(decision.planned_pos, obs.roi,
-                                     neighbourhoods(hop_counts, hop_limit), sc.game.alpha_a,
+        used = (decision.neighbourhoods if decision.neighbourhoods is not None
+                else neighbourhoods(hop_counts, hop_limit))
+        payoff = payoff_at_positions(decision.planned_pos, obs.roi, used, sc.game.alpha_a,
                                      sc.game.alpha_b, sc.ues.height, sc.channel)
         faded = self.backend.ue_rss_faded_dbm(self.uav_pos, self.ues.pos)
+        info_metrics = (self.messages.metrics(decision, self.uav_pos, self.t)
+                        if self.messages is not None else M.perfect_information_metrics())
         row = {
+            **info_metrics,
             "t": float(self.t),
             "avg_ue_rss_dbm": M.avg_ue_rss_dbm(self.uav_pos, self.ues.pos, sc.channel),
             "avg_ue_rss_faded_dbm": M.best_rss_mean(faded),
             "mean_payoff": float(payoff.mean()),
             **M.network_metrics(net.hop_counts),
-            "mean_neighbourhood_size": M.mean_neighbourhood_size(hop_counts, hop_limit),
+            "mean_neighbourhood_size": float(np.mean([len(nb) for nb in used])),
         }
         info = decision.info
         for key in ("sweeps", "converged", "residual", "best_response_gap",
-                    "coverage_time_s", "mean_field_time_s"):
+                    "coverage_time_s", "mean_field_time_s", "decision_agreement"):
             row[key] = info.get(key, np.nan)
         row["stage_time_s"] = stage_time
         row["mean_speed"] = M.mean_speed(self.uav_vel)
@@ -164,7 +204,7 @@ class Simulator:
         metrics["converged"] = metrics["converged"].astype("boolean")
         traj = pd.DataFrame(self.traj, columns=["t", "kind", "id", "x", "y", "z", "vx", "vy"])
         return SimulationResult(self.scenario, metrics, traj, self.links.copy(), self.rois,
-                                wall_time_s)
+                                wall_time_s, links=M.links_frame(metrics["t"], self.routing_links))
 
 
 def simulate(scenario: Scenario, progress: Callable | None = None,

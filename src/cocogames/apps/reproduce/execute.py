@@ -39,13 +39,27 @@ from cocogames.io.manifest import check_run
 from cocogames.sim.result import RUN_FILES, write_run
 
 __all__ = ["RunOutcome", "Interrupted", "run_one", "pending_runs", "execute",
-           "ray_pythonpath", "REQUIRED_FILES"]
+           "ray_pythonpath", "REQUIRED_FILES", "SHARED_PLOTLY", "write_shared_plotly"]
 
 #: the files a reproduction's run must hold (and its manifest list) to be reused
 REQUIRED_FILES = tuple(n for n in RUN_FILES if n != "manifest.json")
 
 #: how often (s) the scheduler looks at a stop request while runs are in flight
 _POLL_S = 0.2
+
+#: the plotly.js that every run's report.html of a reproduction loads, in its root folder
+SHARED_PLOTLY = "plotly.min.js"
+
+
+def write_shared_plotly(root) -> Path:
+    """Write ``root/plotly.min.js`` (once), which the runs' pages share: one copy instead of
+    one embedded in each of hundreds of pages."""
+    from cocogames.io.files import write_text
+    path = Path(root) / SHARED_PLOTLY
+    if not path.is_file():
+        from plotly.offline import get_plotlyjs
+        write_text(path, get_plotlyjs())
+    return path
 
 
 @dataclass(frozen=True)
@@ -97,7 +111,10 @@ def run_one(spec: RunSpec, root: str, plugin_data: bytes | None = None) -> RunOu
     try:
         plugins.restore(plugin_data)
         result = simulator.simulate(spec.scenario)
-        write_run(result, final, force=True)
+        # the page finds the shared plotly.js from the final folder (the staged sibling
+        # that write_run fills sits at the same depth)
+        shared = Path(os.path.relpath(Path(root) / SHARED_PLOTLY, final)).as_posix()
+        write_run(result, final, force=True, plotly_js=shared)
         return RunOutcome(spec, ok=True, wall_time_s=time.perf_counter() - start)
     except Exception as exc:  # a failed run is reported, and does not stop the others
         return RunOutcome(spec, ok=False, error=_one_line(exc),

@@ -16,10 +16,10 @@ from cocogames.apps.reproduce.aggregate import (
     load_tables,
     summarize,
 )
-from cocogames.apps.reproduce.execute import Interrupted, RunOutcome, execute
+from cocogames.apps.reproduce.execute import Interrupted, RunOutcome, execute, write_shared_plotly
 from cocogames.apps.reproduce.plan import FIGURES, parse_figures, plan_runs
 from cocogames.apps.reproduce.report import FIG3B_CASES, markdown_report, write_figures, write_index
-from cocogames.config import ChannelParams
+from cocogames.config import ChannelParams, Scenario
 from cocogames.io.files import atomic_write, output_lock, prepare_output_dir, write_json, write_text
 
 __all__ = ["ReproductionResult", "reproduce", "Interrupted", "check_backend"]
@@ -60,36 +60,40 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
               workers: int | None = None, ray=None, resume: bool = False,
               duration_factor: float = 1.0, progress: Callable | None = None,
               on_plan: Callable[[int], None] | None = None,
-              fig3b_cases=FIG3B_CASES, stop=None) -> ReproductionResult:
+              fig3b_cases=FIG3B_CASES, information: str = "network",
+              stop=None) -> ReproductionResult:
     """Run the experiments behind ``figures`` and write runs, ``summary.csv``,
     ``claims.json``, ``summary.md``, figures and ``index.html`` under ``out``. An existing
     non-empty ``out`` needs ``resume``; the folder is locked for the whole reproduction.
 
     ``workers``, ``ray``, ``progress`` and ``stop`` are those of :func:`~.execute.execute`;
-    ``on_plan`` is called with the number of planned runs before any runs. A stop request
-    (or ``KeyboardInterrupt``) raises :class:`~.execute.Interrupted` once the finished runs
-    are safe, before anything is aggregated.
+    ``on_plan`` is called with the number of planned runs before any runs; ``information``
+    is every run's ``[information] mode`` ("network" or "perfect"). A stop request (or
+    ``KeyboardInterrupt``) raises :class:`~.execute.Interrupted` once the finished runs are
+    safe, before anything is aggregated.
     """
     figures = parse_figures(figures)
     check_backend(backend)
     with output_lock(out, command="coco reproduce"):
         return _reproduce(out, figures, trials, backend, workers, ray, resume,
-                          duration_factor, progress, on_plan, fig3b_cases, stop)
+                          duration_factor, progress, on_plan, fig3b_cases, information, stop)
 
 
 def _reproduce(out, figures, trials, backend, workers, ray, resume, duration_factor,
-               progress, on_plan, fig3b_cases, stop) -> ReproductionResult:
+               progress, on_plan, fig3b_cases, information, stop) -> ReproductionResult:
     root = prepare_output_dir(out, force=resume)
     start = time.perf_counter()
-    specs = plan_runs(figures, trials, backend, duration_factor)
+    base = Scenario().replace(game__threads=1, information__mode=information)
+    specs = plan_runs(figures, trials, backend, duration_factor, base)
     if on_plan:
         on_plan(len(specs))
+    write_shared_plotly(root)  # the runs' report.html pages share it (issue 14)
     outcomes = execute(specs, root, workers, ray, resume, progress, stop=stop)
     if stop is not None and stop.requested:  # every run is safe; aggregate on --resume
         raise Interrupted(outcomes, 0, 0)
     # aggregate every finished run in the folder, so that a resume with fewer figures never
     # shrinks summary.csv, the claims or the index
-    everything = plan_runs(FIGURES, trials, backend, duration_factor)
+    everything = plan_runs(FIGURES, trials, backend, duration_factor, base)
     runs, ts = load_tables(everything, root)
     summary = summarize(runs)
     with atomic_write(root / "summary.csv") as tmp:
@@ -105,6 +109,6 @@ def _reproduce(out, figures, trials, backend, workers, ray, resume, duration_fac
                                       "runs_redone": redone, "failures": failures,
                                       "min_trials_for_verdicts": MIN_TRIALS})
     shown = [f"fig{f}.png" for f in FIGURES if (root / f"fig{f}.png").is_file()]
-    write_index(root, shown, summary, claims, failures, wall, redone=redone)
+    write_index(root, shown, summary, claims, failures, wall, specs=everything, redone=redone)
     write_text(root / "summary.md", markdown_report(summary, claims, wall, figures=figures))
     return ReproductionResult(root, outcomes, summary, claims, fig_files, wall)
