@@ -92,7 +92,6 @@ class Simulator:
         t1 = time.perf_counter()
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
-        self.routing_links.append(M.one_hop_pairs(net.hop_counts))
         knowledge = None
         if self.messages is not None:
             knowledge = self.messages.knowledge(self.t, net, self.uav_pos, self.uav_vel)
@@ -117,6 +116,7 @@ class Simulator:
                         "metrics": time.perf_counter() - t3}
         self.rows.append(row)
         self.rois.append(roi)
+        self.routing_links.append(M.one_hop_pairs(net.hop_counts))
         self._record_trajectory()
         if self.stage < sc.n_stages - 1:
             if self.messages is not None:  # this stage's round, from the states along it
