@@ -26,10 +26,10 @@ def main() -> None:
 
     preset, hello, tc = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
     sc = Scenario(preset=preset, backend="ns3", channel=ChannelParams(fading=False)).replace(
-        swarm__n_uavs=8, ues__avoidance="none")
+        swarm__n_uavs=8, ues__avoidance="none", ns3__hello_interval=hello, ns3__tc_interval=tc,
+        ns3__warmup=20.0 if hello > 1 else 3.0)
     n = sc.swarm.n_uavs
-    net = make_backend("ns3", n, sc.channel, sc.seed, sc.stage_period, hello_interval=hello,
-                       tc_interval=tc, warmup=20.0 if hello > 1 else 3.0)
+    net = make_backend(sc)
     off = ~np.eye(n, dtype=bool)
     records = []
     step = net.step
