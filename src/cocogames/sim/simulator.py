@@ -204,10 +204,7 @@ class Simulator:
         metrics["converged"] = metrics["converged"].astype("boolean")
         traj = pd.DataFrame(self.traj, columns=["t", "kind", "id", "x", "y", "z", "vx", "vy"])
         return SimulationResult(self.scenario, metrics, traj, self.links.copy(), self.rois,
-                                wall_time_s,
-                                # a stage observed but not yet applied (cocogames.env) has no row
-                                links=M.links_frame(metrics["t"],
-                                                    self.routing_links[:len(self.rows)]))
+                                wall_time_s, links=M.links_frame(metrics["t"], self.routing_links))
 
 
 def simulate(scenario: Scenario, progress: Callable | None = None,
