@@ -125,11 +125,10 @@ class MessageLayer:
         self._sent = self._delivered = 0
         ages = errors = np.zeros(0)
         if decision.neighbourhoods is not None:
-            recv = np.concatenate([np.full(len(nb), i) for i, nb in
-                                   enumerate(decision.neighbourhoods)]).astype(np.int64) \
-                if decision.neighbourhoods else np.zeros(0, np.int64)
-            send = np.concatenate(list(decision.neighbourhoods)).astype(np.int64) \
-                if decision.neighbourhoods else np.zeros(0, np.int64)
+            nbs = decision.neighbourhoods
+            recv = np.repeat(np.arange(len(nbs)), [len(nb) for nb in nbs])
+            send = np.concatenate([np.asarray(nb, np.int64) for nb in nbs]) if nbs \
+                else np.zeros(0, np.int64)
             rec = self.beliefs.lookup(recv, send)
             rec = rec[rec >= 0]
             ages = t - self.beliefs.stamp[rec]

@@ -13,7 +13,7 @@ from scipy.sparse.csgraph import connected_components
 from cocogames.models.channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
 
 __all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "best_rss_mean", "network_metrics",
-           "mean_neighbourhood_size", "mean_speed", "one_hop_pairs", "links_frame"]
+           "mean_speed", "one_hop_pairs", "links_frame"]
 
 #: the columns of ``metrics.parquet``, in order
 METRIC_COLUMNS = (
@@ -69,13 +69,6 @@ def network_metrics(hop_counts: np.ndarray) -> dict:
         "connected_fraction": float(reach.sum() / pairs) if n > 1 else 1.0,
         "mean_hop_count": float(hops[reach].mean()) if reach.any() else float("nan"),
     }
-
-
-def mean_neighbourhood_size(hop_counts: np.ndarray, hop_limit: int) -> float:
-    """Mean ``|N_i|``, the UAVs within ``hop_limit`` hops of each UAV (``hop_counts`` ``[n, n]``)."""
-    hops = np.asarray(hop_counts, dtype=float)
-    off = ~np.eye(hops.shape[0], dtype=bool)
-    return float(((hops <= hop_limit) & off).sum(axis=1).mean())
 
 
 def mean_speed(uav_vel: np.ndarray) -> float:

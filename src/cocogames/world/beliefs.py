@@ -173,11 +173,10 @@ class Beliefs:
     def lookup(self, receivers: np.ndarray, senders: np.ndarray) -> np.ndarray:
         """Record index of each (receiver, sender) pair, -1 where there is none."""
         keys = np.asarray(receivers, np.int64) * self.n + np.asarray(senders, np.int64)
-        idx = np.searchsorted(self.keys, keys)
-        idx = np.minimum(idx, max(self.n_records - 1, 0))
-        found = (self.n_records > 0) & (self.keys[idx] == keys) if self.n_records else \
-            np.zeros(len(keys), bool)
-        return np.where(found, idx, -1)
+        if not self.n_records:
+            return np.full(len(keys), -1, dtype=np.int64)
+        idx = np.minimum(np.searchsorted(self.keys, keys), self.n_records - 1)
+        return np.where(self.keys[idx] == keys, idx, -1)
 
     def view(self, i: int, t: float, own_pos: np.ndarray, own_vel: np.ndarray,
              own_links: np.ndarray) -> LocalView:
