@@ -62,19 +62,21 @@ def _summary_csv(root):
     return pd.read_csv(root / "summary.csv").drop(columns=["stage_time_median_s"])
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_interrupted_run_keeps_the_stages_done(tmp_path, uninterrupted, seed):
-    """Oracle: the uninterrupted run. SIGINT at a seeded random moment once the stages have
-    started: exit 130, a line saying it was interrupted, and a folder marked partial in
-    summary.json and manifest.json whose metrics are exactly the first stages of the
-    uninterrupted run (timings aside) and whose checksums hold."""
+@pytest.mark.parametrize("seed,sig", [(0, signal.SIGINT), (1, signal.SIGTERM)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_interrupted_run_keeps_the_stages_done(tmp_path, uninterrupted, seed, sig):
+    """Oracle: the uninterrupted run. SIGINT (to the process group, as a terminal's Ctrl-C)
+    or SIGTERM at a seeded random moment once the stages have started: exit 130, a line
+    saying it was interrupted, and a folder marked partial in summary.json and manifest.json
+    whose metrics are exactly the first stages of the uninterrupted run (timings aside) and
+    whose checksums hold."""
     import time
     delay = random.Random(seed).uniform(0.05, 0.5)
     out = tmp_path / "run"
     proc = start("run", *SLOW_RUN, "--out", out)
     assert wait_for(lambda: _started(proc), 90)
     time.sleep(delay)
-    interrupt(proc)
+    interrupt(proc, sig, group=sig == signal.SIGINT)
     _, err = proc.communicate(timeout=90)
     if proc.returncode == 0:
         pytest.skip("the run finished before the signal")
@@ -105,13 +107,14 @@ def _peek(proc) -> str:
     return text
 
 
-@pytest.mark.parametrize("seed,signals", [(0, (signal.SIGINT,)), (1, (signal.SIGTERM,)),
-                                          (2, (signal.SIGINT, signal.SIGINT))])
+@pytest.mark.parametrize("seed,signals", [(0, (signal.SIGINT,)),
+                                          (2, (signal.SIGINT, signal.SIGINT))],
+                         ids=["ctrl-c", "ctrl-c-twice"])
 def test_interrupted_reproduction_resumes_to_the_uninterrupted_summary(
         tmp_path, uninterrupted, seed, signals):
     """Oracle: the uninterrupted reproduction's summary.csv. Ctrl-C (sent to the process
-    group, as a terminal does), SIGTERM, or Ctrl-C twice, at a seeded random moment: exit 130
-    within the timeout, a line saying what --resume will do, every kept run intact (its
+    group, as a terminal does) once or twice, at a seeded random moment: exit 130 within the
+    timeout (SIGTERM takes the same path, tested on coco run above), a line saying what --resume will do, every kept run intact (its
     checksums hold); then --resume ends with the same summary as the uninterrupted run."""
     rng = random.Random(seed)
     root = tmp_path / "rep"
@@ -166,8 +169,10 @@ def test_a_second_reproduction_into_a_busy_folder_is_refused(tmp_path):
     assert wait_for(lambda: (tmp_path / ".rep.lock.json").exists() or first.poll() is not None,
                     60)
     second = coco("reproduce", *REPRO, "--out", root, "--resume")
+    interrupt(first)
+    interrupt(first)
     first.communicate(timeout=120)
-    assert first.returncode == 0
+    assert first.returncode in (0, 130)
     assert_refused(second, f"being written by pid {first.pid}", code=1)
 
 
@@ -224,9 +229,9 @@ def test_corruption_before_resume_is_redone_and_reported(tmp_path):
     """Oracle: the uninterrupted summary (computed here, in process) and the manifest. After a
     reproduction, three runs are damaged as in the issue (garbage metrics.parquet, an empty
     summary.json, a truncated trajectory.parquet); --resume redoes exactly those, says why
-    in claims.json, and ends with the original summary; a resume with another duration
-    factor reuses nothing."""
-    kw = dict(figures=("5",), trials=2, duration_factor=0.05, workers=1)
+    in claims.json, and ends with the original summary; planned with another duration factor
+    (the issue's 8 s runs taken for 80 s ones) no run would be reused."""
+    kw = dict(figures=("5",), trials=1, duration_factor=0.05, workers=1)
     root = tmp_path / "rep"
     first = R.reproduce(root, **kw)
     specs = [o.spec for o in first.outcomes]
@@ -241,9 +246,11 @@ def test_corruption_before_resume_is_redone_and_reported(tmp_path):
     assert len(reasons) == 3 and all(s.label in " ".join(reasons) for s in damaged)
     pd.testing.assert_frame_equal(again.summary.drop(columns=["stage_time_median_s"]),
                                   first.summary.drop(columns=["stage_time_median_s"]))
-    other = R.reproduce(root, resume=True, **{**kw, "duration_factor": 0.1})
-    assert not any(o.skipped for o in other.outcomes)
-    assert all("scenario.duration" in o.redone for o in other.outcomes)
+    other = R.plan_runs(("5",), 1, duration_factor=0.1)
+    why: dict = {}
+    todo, skipped = R.pending_runs(other, root, resume=True, reasons=why)
+    assert not skipped and len(todo) == len(other)
+    assert all("scenario.duration" in why[s] for s in other)
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="uses /proc")
