@@ -214,14 +214,15 @@ def test_a_full_disk_is_one_line_and_leaves_nothing(tmp_path):
 
 
 def test_a_full_disk_during_reproduce_fails_the_runs_cleanly(tmp_path):
-    """Oracle: the same limit for a reproduction: every run fails with its one-line reason
-    (no traceback, no KeyError), the command exits non-zero, no run folder is left."""
+    """Oracle: the same limit for a reproduction (the issue saw a KeyError): it stops at the
+    first file that does not fit (the runs' shared plotly.js) with one line naming it, exit
+    1, no traceback, and no run folder."""
     root = tmp_path / "rep"
     proc = coco("reproduce", "--figures", "5", "--trials", "1", "--duration-factor", "0.05",
                 "--workers", "1", "-q", "--out", root, preexec_fn=_file_limit(30))
-    assert proc.returncode != 0
-    assert "Traceback" not in proc.stderr + proc.stdout and "KeyError" not in proc.stderr
-    assert all("File too large" in line for line in error_lines(proc.stderr)), proc.stderr
+    assert_refused(proc, "File too large", code=1)
+    assert f"cannot write {root}" in error_lines(proc.stderr)[0]
+    assert "KeyError" not in proc.stderr
     assert not list(root.glob("runs/*/*/seed-*"))
 
 

@@ -485,8 +485,9 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
         _say_redone(redone)
         finished = sum(o.ok for o in exc.outcomes)
         left = exc.remaining + exc.cancelled
-        kept = f"{finished} finished runs are kept in {out}"
-        cancelled = f", {exc.cancelled} running runs were cancelled" if exc.cancelled else ""
+        kept = f"{_runs(finished, 'finished run')} kept in {out}"
+        cancelled = (f", {_runs(exc.cancelled, 'running run')} cancelled" if exc.cancelled
+                     else "")
         if left:
             click.echo(f"interrupted: {kept}{cancelled}; the same command with --resume "
                        f"reuses them and runs the {left} left of {len(specs)}", err=True)
@@ -507,11 +508,15 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
         raise SystemExit(1)
 
 
+def _runs(n: int, what: str = "run") -> str:
+    return f"{n} {what}" if n == 1 else f"{n} {what}s"
+
+
 def _say_redone(redone) -> None:
     if redone:
         first = redone[0]
         more = f" and {len(redone) - 1} more" if len(redone) > 1 else ""
-        click.echo(f"redid {len(redone)} runs whose earlier output failed its checks: "
+        click.echo(f"redid {_runs(len(redone))} whose earlier output failed its checks: "
                    f"{first.spec.label} ({first.redone}){more}; see claims.json", err=True)
 
 

@@ -272,6 +272,13 @@ def staged_output_dir(path, force: bool = False):
         if exc.errno in _NO_SPACE or exc.errno == errno.EACCES:
             raise _no_space(exc, path, "output folder") from None
         raise
+    except OutputUnwritable as exc:  # a file of the folder (atomic_write): name the folder
+        shutil.rmtree(tmp, ignore_errors=True)
+        if exc.path is not None and exc.path.parent == tmp:
+            raise OutputUnwritable(f"cannot write output folder {path} ({exc.path.name}: "
+                                   f"{getattr(exc, 'reason', exc)}); nothing was written there",
+                                   path) from None
+        raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -325,6 +332,11 @@ class atomic_write:
                 raise
         else:
             self.tmp.unlink(missing_ok=True)
+            if isinstance(exc, OSError) and (exc.errno in _NO_SPACE or exc.errno == errno.EACCES):
+                err = OutputUnwritable(f"cannot write {self.path}: {exc.strerror or exc}",
+                                       self.path)
+                err.reason = str(exc.strerror or exc)
+                raise err from None
 
 
 def write_text(path, text: str) -> None:
