@@ -62,13 +62,33 @@ def test_ns3_section_round_trips_and_is_validated():
     assert AnalyticBackend.options_section == "network"
     with make_backend(sc) as net:
         assert (net.hello_interval, net.tc_interval, net.warmup, net.motion) == \
-            (0.5, 1.0, Ns3Params().warmup, "glide")
+            (0.5, 1.0, Ns3Params().timers()["warmup"], "glide")
     with pytest.raises(ConfigError, match="ns3.hello_interval"):
         Scenario.from_dict({"ns3": {"hello_interval": 0.0}})
     with pytest.raises(ConfigError, match="ns3.motion"):
         Scenario.from_dict({"ns3": {"motion": "teleport"}})
     with pytest.raises(ConfigError, match="unknown key 'ns3.hello'"):
         Scenario.from_dict({"ns3": {"hello": 1.0}})
+
+
+def test_olsr_profiles_are_the_documented_timer_sets():
+    """Oracles: hand values. "paper" is NS-3's (and RFC 3626's) OLSR default, HELLO 2 s and
+    TC 5 s (the authors' ROS-NS-3 bridge left them at that), with a 20 s warm-up; "fast" is
+    HELLO 0.25 s / TC 0.5 s with 3 s. Explicit hello_interval, tc_interval and warmup override
+    the profile one by one; the profile survives the TOML round trip; an unknown profile is
+    refused in one line that names the key and suggests the closest name."""
+    assert Ns3Params(profile="paper").timers() == {"hello_interval": 2.0, "tc_interval": 5.0,
+                                                   "warmup": 20.0}
+    assert Ns3Params(profile="fast").timers() == {"hello_interval": 0.25, "tc_interval": 0.5,
+                                                  "warmup": 3.0}
+    assert Ns3Params(profile="paper", hello_interval=1.0).timers() == {
+        "hello_interval": 1.0, "tc_interval": 5.0, "warmup": 20.0}
+    assert Ns3Params(profile="fast", warmup=0.0).timers()["warmup"] == 0.0
+    sc = Scenario.from_dict({"scenario": {"backend": "ns3"}, "ns3": {"profile": "fast"}})
+    assert sc.ns3.profile == "fast" and Scenario.from_dict(sc.to_dict()) == sc
+    with pytest.raises(ConfigError, match="ns3.profile") as info:
+        Scenario.from_dict({"ns3": {"profile": "papers"}})
+    assert "did you mean 'paper'" in str(info.value) and "\n" not in str(info.value)
 
 
 # --- with NS-3 -------------------------------------------------------------------------------
@@ -78,12 +98,32 @@ def test_line_of_five_hop_counts(ns3mod):
     """Oracle: hand-known hop counts. Five UAVs 40 m apart (range at -82 dBm is 51.4 m, so only
     neighbours on the line hear each other), fading off: OLSR's tables give |i - j| hops."""
     assert 40.0 < NO_FADING.range_m() < 80.0
-    with ns3mod.Ns3Backend(5, NO_FADING, seed=0) as net:
+    with ns3mod.Ns3Backend(5, NO_FADING, seed=0, profile="fast") as net:
         state = net.step(line(5, 40.0), 0.0)
     idx = np.arange(5)
     expected = np.abs(idx[:, None] - idx[None, :]).astype(float)
     np.testing.assert_array_equal(state.hop_counts, expected)
     np.testing.assert_array_equal(state.links, expected == 1)
+
+
+@pytest.mark.ns3
+@pytest.mark.parametrize("profile", ["paper", "fast"])
+def test_profile_sets_the_olsr_timers_inside_ns3(ns3mod, profile):
+    """Oracle: the profile table (NS3_PROFILES, hand values checked above). The HelloInterval
+    and TcInterval attributes read back from every node's OLSR routing protocol are the
+    profile's, and NS-3's clock at the first read is the profile's warm-up."""
+    from cocogames.config.sections import NS3_PROFILES
+
+    want = NS3_PROFILES[profile]
+    with ns3mod.Ns3Backend(3, NO_FADING, seed=0, profile=profile) as net:
+        net.step(line(3, 30.0), 0.0)
+        assert ns3mod.ns.Simulator.Now().GetSeconds() == pytest.approx(want["warmup"])
+        for proto in net._olsr:
+            for attribute, key in (("HelloInterval", "hello_interval"),
+                                   ("TcInterval", "tc_interval")):
+                value = ns3mod.ns.TimeValue()
+                proto.GetAttribute(attribute, value)
+                assert value.Get().GetSeconds() == pytest.approx(want[key])
 
 
 @pytest.mark.ns3
@@ -98,7 +138,7 @@ def test_parity_with_analytic_backend_on_static_layouts(ns3mod):
         rng = np.random.default_rng([seed, 99])
         pos = np.column_stack([rng.uniform(0.0, 120.0, (n, 2)), np.full(n, 20.0)])
         analytic = hop_counts_from_links(link_graph(pos, None, NO_FADING))
-        with ns3mod.Ns3Backend(n, NO_FADING, seed=seed, warmup=5.0) as net:
+        with ns3mod.Ns3Backend(n, NO_FADING, seed=seed, profile="fast", warmup=5.0) as net:
             net.step(pos, 0.0)
             state = net.step(pos, 1.0)
         agree += int(np.sum(state.hop_counts[off] == analytic[off]))
@@ -224,27 +264,26 @@ def test_broken_link_expires_with_the_neighbour_hold_time(ns3mod):
     second read in "glide" motion (it broke at t = 0.39 s, while gliding); with NS-3's default
     HELLO 2 s (hold 6 s) the dead route is still in the table one stage later."""
     near, far = line(2, 20.0), line(2, 100.0)
-    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="hold") as net:
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="fast", motion="hold") as net:
         assert net.step(near, 0.0).hop_counts[0, 1] == 1
         assert np.isinf(net.step(far, 1.0).hop_counts[0, 1])
-    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="glide") as net:
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="fast", motion="glide") as net:
         assert net.step(near, 0.0).hop_counts[0, 1] == 1
         net.step(far, 1.0)
         assert np.isinf(net.step(far, 2.0).hop_counts[0, 1])
-    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="hold", warmup=20.0,
-                           **ns3mod.OLSR_DEFAULT_TIMERS) as net:
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="paper", motion="hold") as net:
         assert net.step(near, 0.0).hop_counts[0, 1] == 1
         state = net.step(far, 1.0)
         assert state.hop_counts[0, 1] == 1 and not state.links[0, 1]  # stale: no link, still a route
 
 
 @pytest.mark.ns3
-def test_chosen_timers_are_fresher_than_ns3_defaults(ns3mod):
+def test_fast_timers_are_fresher_than_ns3_defaults(ns3mod):
     """Oracle: BFS over the instantaneous link graph (ns3.staleness). In a swarm moving at
-    5 m/s, the default [ns3] timers disagree with it on fewer pairs than NS-3's own
-    HELLO 2 s / TC 5 s, and on under 15% of pairs on average."""
-    mine = ns3mod.staleness(8, stages=20, seed=0, warmup=5.0)
-    stock = ns3mod.staleness(8, stages=20, seed=0, warmup=20.0, **ns3mod.OLSR_DEFAULT_TIMERS)
+    5 m/s, the "fast" profile's tables disagree with it on fewer pairs than the "paper"
+    profile's (NS-3's own HELLO 2 s / TC 5 s), and on under 15% of pairs on average."""
+    mine = ns3mod.staleness(8, stages=20, seed=0, profile="fast", warmup=5.0)
+    stock = ns3mod.staleness(8, stages=20, seed=0, profile="paper")
     assert mine["mismatch"].mean() < stock["mismatch"].mean()
     assert mine["mismatch"].mean() < 0.15
 

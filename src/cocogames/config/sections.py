@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from .schema import ConfigError, check, suggest
 
 __all__ = [
-    "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "UE_MOTIONS",
+    "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "NS3_PROFILES",
+    "UE_MOTIONS",
     "INFORMATION_MODES", "InformationParams",
     "ChannelParams", "RoiParams", "SwarmParams", "UeParams", "GameParams", "NetworkParams",
     "DiskParams", "AdaptiveParams", "Ns3Params", "DEFAULT_CHANNEL", "choice",
@@ -24,6 +25,12 @@ SOLVE_MODES = ("distributed", "centralized")
 SETTLE_MODES = ("braking", "effort", "braking+effort", "none")
 AVOIDANCE = ("orca", "none")
 NS3_MOTIONS = ("glide", "hold")
+#: the ns3 backend's named OLSR timer sets (s): NS-3's defaults, as the paper's authors ran
+#: them ("paper"), and a set whose neighbour hold (0.75 s) is shorter than one stage ("fast")
+NS3_PROFILES = {
+    "paper": {"hello_interval": 2.0, "tc_interval": 5.0, "warmup": 20.0},
+    "fast": {"hello_interval": 0.25, "tc_interval": 0.5, "warmup": 3.0},
+}
 #: how the UEs move: standing still, or holding then walking to goals (world.ues)
 UE_MOTIONS = ("static", "goal_walk")
 #: what a UAV knows of the others: what reached it over the network, or the truth
@@ -365,28 +372,42 @@ class AdaptiveParams:
 class Ns3Params:
     """The NS-3 backend's OLSR timers (used only when ``backend = "ns3"``).
 
-    hello_interval: OLSR HELLO period (s); tc_interval: OLSR TC period (s); NS-3 holds a
-    neighbour for 3 x hello_interval and a topology entry for 3 x tc_interval after the last
-    message that refreshed it. NS-3's defaults (2 s, 5 s) let a broken link live up to 6 s and a
-    stale topology entry up to 15 s, several stages of a 1 Hz game; the defaults here (0.25 s,
-    0.5 s) hold a neighbour 0.75 s, less than one stage, and a topology entry 1.5 s (see
-    docs/ns3.md for the measured staleness).
+    profile: a named timer set of :data:`NS3_PROFILES`: "paper" (NS-3's and RFC 3626's
+    defaults, HELLO 2 s / TC 5 s, as the paper's authors ran OLSR through their ROS-NS-3
+    bridge; 20 s warm-up) or "fast" (HELLO 0.25 s / TC 0.5 s; 3 s warm-up).
+    hello_interval: OLSR HELLO period (s); tc_interval: OLSR TC period (s); omitted = the
+    profile's; given, they override it. NS-3 holds a neighbour for 3 x hello_interval and a
+    topology entry for 3 x tc_interval after the last message that refreshed it ("paper": 6 s
+    and 15 s; "fast": 0.75 s and 1.5 s).
     warmup: seconds OLSR runs at the first stage's positions before the first table is read
-    (with the default timers OLSR converges in about 1.5 s; NS-3's own 2 s / 5 s need ~15 s);
+    (omitted = the profile's; OLSR converges from cold in about 1.5 s with the fast timers and
+    ~15 s with the paper's);
     motion: how the UAVs move inside a stage in NS-3, "glide" (straight line from the previous
     stage's position, arriving at the read) or "hold" (jump, then stand still for the stage).
+    See docs/ns3.md for the measurements behind the default profile.
     """
 
-    hello_interval: float = 0.25
-    tc_interval: float = 0.5
-    warmup: float = 3.0
+    profile: str = "paper"
+    hello_interval: float | None = None
+    tc_interval: float | None = None
+    warmup: float | None = None
     motion: str = "glide"
 
+    def timers(self) -> dict:
+        """The resolved ``hello_interval``, ``tc_interval`` and ``warmup`` (s): the profile's,
+        overridden by whichever of them is given."""
+        out = dict(NS3_PROFILES[self.profile])
+        for key in out:
+            if getattr(self, key) is not None:
+                out[key] = float(getattr(self, key))
+        return out
+
     def __post_init__(self):
-        check(math.isfinite(self.hello_interval) and self.hello_interval > 0,
-              "ns3.hello_interval", f"must be > 0 s, got {self.hello_interval}")
-        check(math.isfinite(self.tc_interval) and self.tc_interval > 0,
-              "ns3.tc_interval", f"must be > 0 s, got {self.tc_interval}")
-        check(math.isfinite(self.warmup) and self.warmup >= 0, "ns3.warmup",
+        choice(self.profile, tuple(NS3_PROFILES), "ns3.profile")
+        for key in ("hello_interval", "tc_interval"):
+            value = getattr(self, key)
+            check(value is None or (_finite(value) and value > 0), f"ns3.{key}",
+                  f"must be > 0 s, got {value}")
+        check(self.warmup is None or (_finite(self.warmup) and self.warmup >= 0), "ns3.warmup",
               f"must be >= 0 s, got {self.warmup}")
         choice(self.motion, NS3_MOTIONS, "ns3.motion")

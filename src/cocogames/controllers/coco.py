@@ -101,18 +101,29 @@ class CocoController(Controller):
 
     def local_members(self, obs: Observation, i: int):
         """UAV i's game from its own view: ``(ids, pos, vel, hop_counts)`` of ``{i} ∪ N_i``,
-        i first. ``N_i``: the UAVs within ``hop_limit`` hops in i's routing table whose belief
-        is fresh; positions and velocities are i's predictions; hop counts among the other
-        members come from the neighbour lists they sent (and i's own), i's own row from its
-        routing table, so that i's neighbours in the game are exactly ``N_i``."""
+        i first.
+
+        ``N_i``: every UAV i holds a fresh belief of (a state message from it reached i within
+        ``max_age``). Such a message is itself evidence of k-hop adjacency: its sender
+        addressed it to the UAVs within ``hop_limit`` hops of its own routing view, and it
+        crossed the network. i's routing table row is not required on top: with per-packet
+        fading, routes to UAVs at the edge of the range come and go from one table read to
+        the next (docs/ns3.md, "Why the swarm did not settle"), while the belief stays. A UAV
+        in i's routing table of which i holds no fresh state cannot be a member (i does not
+        know where it is). Positions and velocities are i's predictions; hop counts among the
+        other members come from the neighbour lists they sent (and i's own); i's own row is
+        its routing-table hop count where it has a route within ``hop_limit``, else the hop
+        count over those lists capped at ``hop_limit``, so that i's neighbours in the game
+        are exactly ``N_i``."""
         view = obs.view(i)
         k = self.game.hop_limit
-        sel = np.flatnonzero(obs.hop_counts[i, view.ids] <= k)   # includes i (0 hops)
-        sel = sel[np.argsort(sel != 0, kind="stable")]
-        ids = view.ids[sel]
-        hops = hop_counts_from_links(view.links)[np.ix_(sel, sel)]
-        hops[0, :] = hops[:, 0] = obs.hop_counts[i, ids]  # N_i: exactly the members
-        return ids, view.pos[sel], view.vel[sel], hops
+        ids = view.ids  # i first, then every UAV with a fresh belief
+        hops = hop_counts_from_links(view.links)
+        row = obs.hop_counts[i, ids]
+        row = np.where(row <= k, row, np.minimum(hops[0], k))
+        row[0] = 0.0
+        hops[0, :] = hops[:, 0] = row  # N_i: exactly the members
+        return ids, view.pos, view.vel, hops
 
     def _act_from_beliefs(self, obs: Observation) -> Decision:
         n = obs.n_uavs

@@ -82,7 +82,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cocogames.config.sections import DEFAULT_CHANNEL, ChannelParams, Ns3Params
+from cocogames.config.sections import (
+    DEFAULT_CHANNEL,
+    NS3_MOTIONS,
+    NS3_PROFILES,
+    ChannelParams,
+    Ns3Params,
+)
 from cocogames.models.graph import hop_counts_from_links
 from cocogames.world.beliefs import Beacons, Deliveries
 
@@ -91,11 +97,11 @@ from .base import NetworkBackend, NetworkState
 __all__ = ["Ns3Backend", "import_ns", "staleness", "OLSR_DEFAULT_TIMERS", "MOTIONS",
            "BEACON_PORT", "DecodedBeacon", "encode_beacon", "decode_beacon"]
 
-#: NS-3's (and RFC 3626's) OLSR defaults, for comparison: HELLO every 2 s, TC every 5 s.
-OLSR_DEFAULT_TIMERS = {"hello_interval": 2.0, "tc_interval": 5.0}
+#: NS-3's (and RFC 3626's) OLSR defaults: HELLO every 2 s, TC every 5 s (the "paper" profile).
+OLSR_DEFAULT_TIMERS = {k: NS3_PROFILES["paper"][k] for k in ("hello_interval", "tc_interval")}
 
 #: how the UAVs move inside a stage: straight-line glide to the new position, or jump and hold
-MOTIONS = ("glide", "hold")
+MOTIONS = NS3_MOTIONS
 
 _NOISE = "Failed to materialize symbols"
 
@@ -346,11 +352,15 @@ class Ns3Backend(NetworkBackend):
         being fixed at 1, so one seed gives one run.
     stage_period : float
         Seconds between stages (the game's tau).
+    profile : {"paper", "fast"}
+        The OLSR timer set (:data:`~cocogames.config.sections.NS3_PROFILES`); default:
+        :class:`Ns3Params`.
     hello_interval, tc_interval : float
-        OLSR HELLO and TC emission intervals (s). NS-3 derives the hold times from them
-        (neighbour hold = 3 x HELLO, topology hold = 3 x TC). Defaults: :class:`Ns3Params`.
+        OLSR HELLO and TC emission intervals (s), overriding the profile's. NS-3 derives the
+        hold times from them (neighbour hold = 3 x HELLO, topology hold = 3 x TC).
     warmup : float
-        Seconds of OLSR at the first stage's positions before the first table read.
+        Seconds of OLSR at the first stage's positions before the first table read (overrides
+        the profile's).
     motion : {"glide", "hold"}
         How the UAVs move inside a stage (see the module notes). Default: :class:`Ns3Params`.
 
@@ -368,24 +378,23 @@ class Ns3Backend(NetworkBackend):
 
     def __init__(self, n_uavs: int, channel: ChannelParams = DEFAULT_CHANNEL, seed: int = 0,
                  stage_period: float = 1.0,
-                 *, hello_interval: float | None = None, tc_interval: float | None = None,
-                 warmup: float | None = None, motion: str | None = None):
+                 *, profile: str | None = None, hello_interval: float | None = None,
+                 tc_interval: float | None = None, warmup: float | None = None,
+                 motion: str | None = None):
         self._closed = True  # until the simulation is built
         super().__init__(n_uavs, channel, seed, stage_period)
-        self.hello_interval = float(_default("hello_interval") if hello_interval is None
-                                    else hello_interval)
-        self.tc_interval = float(_default("tc_interval") if tc_interval is None else tc_interval)
-        self.warmup = float(_default("warmup") if warmup is None else warmup)
-        self.motion = str(_default("motion") if motion is None else motion)
-        if self.motion not in MOTIONS:
-            raise ValueError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
+        params = Ns3Params(profile=_default("profile") if profile is None else profile,
+                           hello_interval=hello_interval, tc_interval=tc_interval,
+                           warmup=warmup, motion=_default("motion") if motion is None else motion)
+        #: the OLSR timer profile (:data:`~cocogames.config.sections.NS3_PROFILES`)
+        self.profile = params.profile
+        timers = params.timers()
+        self.hello_interval = timers["hello_interval"]
+        self.tc_interval = timers["tc_interval"]
+        self.warmup = timers["warmup"]
+        self.motion = params.motion
         if not 1 <= self.n_uavs <= 65_000:  # one 10.1.0.0/16 subnet
             raise ValueError(f"the ns3 backend takes 1 to 65000 UAVs, got {self.n_uavs}")
-        if not (self.hello_interval > 0 and self.tc_interval > 0):
-            raise ValueError("OLSR hello_interval and tc_interval must be > 0 s, got "
-                             f"{self.hello_interval} and {self.tc_interval}")
-        if not self.warmup >= 0:
-            raise ValueError(f"warmup must be >= 0 s, got {self.warmup}")
         if self.stage_period <= 0:
             raise ValueError(f"stage_period must be > 0 s, got {self.stage_period}")
         #: wall-clock seconds spent inside ``Simulator::Run`` by the last :meth:`step`
