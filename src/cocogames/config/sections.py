@@ -387,7 +387,7 @@ class Ns3Params:
     See docs/ns3.md for the measurements behind the default profile.
     """
 
-    profile: str = "paper"
+    profile: str = "fast"
     hello_interval: float | None = None
     tc_interval: float | None = None
     warmup: float | None = None

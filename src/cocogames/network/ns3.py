@@ -34,13 +34,15 @@ real UDP datagrams. Every UAV has one UDP socket bound to port :data:`BEACON_POR
 round's message ``m`` is scheduled at NS-3 time ``warmup + send_time[m]`` (no earlier than NS-3's
 present) and sent by its sender's socket as one unicast datagram to each destination's IPv4
 address; OLSR routes it hop by hop, and collisions, 802.11 retries and queueing are NS-3's own.
-The destinations are the UAVs within ``hop_limit`` hops of the sender in the OLSR tables read by
-the last :meth:`Ns3Backend.step` (the routing view the controller saw; a destination whose route
-is gone when the message is sent is refused by the socket: counted as sent, never delivered,
-:attr:`Ns3Backend.send_refusals`). A round handed over before the first step (the simulator's
-round at ``[-tau, 0)``) is sent inside the warm-up, and its destinations are read from the
-sender's own OLSR table when each message is sent. ``sent`` = the (message, destination) pairs
-addressed. ARP caches are filled statically at build (``NeighborCacheHelper``): the swarm's
+The destinations are the UAVs within ``hop_limit`` hops of the sender in the sender's own OLSR
+routing table at the moment the message is sent, as a node's UDP sender would address them (with
+per-packet fading the table changes within a stage; addressing by the table read at the start of
+the stage lost the beacons to every UAV whose route had flickered off at that read, see
+docs/ns3.md). A round handed over before the first step (the simulator's round at
+``[-tau, 0)``) is sent inside the warm-up. ``sent`` = the (message, destination) pairs
+addressed; a datagram the socket refuses (no route after all) counts as sent and is never
+delivered (:attr:`Ns3Backend.send_refusals`).
+ARP caches are filled statically at build (``NeighborCacheHelper``): the swarm's
 addresses are fixed, and otherwise the first beacon to every new next hop waits for an ARP
 exchange whose request is a broadcast (no 802.11 retries): one lost to a collision (UAVs that
 share a send slot transmit in the same nanosecond) or a fade holds the beacons queued behind
@@ -278,12 +280,6 @@ class Carrier {
     rxBytes.clear();
   }
 
-  // one datagram per destination address, sent by the socket when the event fires
-  void Send(Ptr<Socket> socket, double delay, const std::string& data,
-            const std::vector<uint32_t>& dst, uint32_t round) {
-    Simulator::Schedule(Seconds(delay), &Carrier::Fire, this, socket, Wrap(data), dst, round);
-  }
-
   // the destinations are read from the sender's OLSR table when the event fires
   void SendByTable(Ptr<Socket> socket, double delay, const std::string& data,
                    Ptr<olsr::RoutingProtocol> olsr, uint32_t hopLimit, uint32_t round) {
@@ -514,10 +510,7 @@ class Ns3Backend(NetworkBackend):
                                    f"{BEACON_PORT}")
             self._carrier.Listen(sock)
             self._sockets.append(sock)
-        self._address = np.array([interfaces.GetAddress(i).Get() for i in range(n)],
-                                 dtype=np.uint32)
         self._uav_of_node = {self._nodes.Get(i).GetId(): i for i in range(n)}
-        self._u32 = ns.cppyy.gbl.std.vector["uint32_t"]
         self._rounds: dict[int, dict] = {}  # round id -> its beacons and what is reported
         #: the datagrams the last :meth:`receive` decoded, in arrival order
         self.last_decoded: list[DecodedBeacon] = []
@@ -526,9 +519,9 @@ class Ns3Backend(NetworkBackend):
 
     @property
     def send_refusals(self) -> int:
-        """Datagrams the senders' sockets refused so far: no OLSR route to the destination at
-        the send time (the destination was within ``hop_limit`` in the last step's tables).
-        They count as sent and are never delivered."""
+        """Datagrams the senders' sockets refused so far (no route to a destination read from
+        the sender's table at the same instant: not expected). They count as sent and are
+        never delivered."""
         carrier = getattr(self, "_carrier", None)
         return int(carrier.refused) if carrier is not None else self._refused_at_close
 
@@ -595,11 +588,11 @@ class Ns3Backend(NetworkBackend):
 
         Message ``m`` is encoded (:func:`encode_beacon`) and sent by its sender's socket at NS-3
         time ``warmup + send_time[m]`` (no earlier than NS-3's present) to the port
-        :data:`BEACON_PORT` of every UAV within ``hop_limit`` hops of the sender: in the OLSR
-        tables of the last :meth:`step`, or, for a round handed over before the first step
-        (the simulator's round at ``[-tau, 0)``, sent inside the warm-up), in the sender's own
-        OLSR table read when the message is sent. OLSR routes each datagram; 802.11 collisions,
-        retries, queues and ARP are NS-3's.
+        :data:`BEACON_PORT` of every UAV within ``hop_limit`` hops of the sender in the
+        sender's own OLSR routing table read when the message is sent (as a node's UDP sender
+        would; a round handed over before the first step, the simulator's round at
+        ``[-tau, 0)``, is sent inside the warm-up). OLSR routes each datagram; 802.11
+        collisions, retries, queues and ARP are NS-3's.
         """
         self._check_open()
         hop_limit = int(hop_limit)
@@ -611,18 +604,11 @@ class Ns3Backend(NetworkBackend):
         times = np.asarray(beacons.send_time, dtype=float)
         if len(sender) and (sender.min() < 0 or sender.max() >= self.n_uavs):
             raise ValueError(f"beacon senders must be UAV indices 0..{self.n_uavs - 1}")
-        view = self._hop_counts
         for m, (s, at) in enumerate(zip(sender, times)):
             data = encode_beacon(round_id, beacons, m)
             delay = max(0.0, self.warmup + float(at) - now)
-            if view is None:
-                self._carrier.SendByTable(self._sockets[s], delay, data, self._olsr[s],
-                                          hop_limit, round_id)
-            else:
-                dest = np.flatnonzero(view[s] <= hop_limit)
-                dest = dest[dest != s]
-                self._carrier.Send(self._sockets[s], delay, data,
-                                   self._u32(self._address[dest].tolist()), round_id)
+            self._carrier.SendByTable(self._sockets[s], delay, data, self._olsr[s], hop_limit,
+                                      round_id)
         last = max(now, self.warmup + float(times.max())) if len(times) else now
         self._rounds[round_id] = {"beacons": beacons, "count": len(sender),
                                   "reported": False, "last_send": last}
