@@ -82,10 +82,10 @@ def run_parity(path: str, pairs: list[tuple[str, str]]) -> list[str]:
         if not seeds:
             continue
 
-        def mean(cfg, key):
+        def mean(cfg, key, seeds=seeds):
             return float(np.nanmean([by[cfg][s][key] for s in seeds]))
 
-        def settled(cfg):
+        def settled(cfg, seeds=seeds):
             return sum(by[cfg][s]["settled"] for s in seeds)
 
         lines.append(

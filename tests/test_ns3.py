@@ -91,6 +91,40 @@ def test_olsr_profiles_are_the_documented_timer_sets():
     assert "did you mean 'paper'" in str(info.value) and "\n" not in str(info.value)
 
 
+def test_the_game_is_played_with_the_uavs_whose_messages_arrived():
+    """Oracle: the membership rule of CocoController.local_members (issue 15), on a hand-made
+    view of UAV 0 (k = 3). UAV 1's message arrived 0.5 s ago but 0's routing table has no route
+    to it at this instant (a route at the fading margin that flickered off): 1 is a member, at
+    its predicted position, one hop away in the game (0 hears it per its own neighbour list).
+    UAV 2 is two hops away in 0's table but 0 never heard from it: not a member (0 does not
+    know where it is). UAV 3's message is older than max_age (3 s): forgotten, not a member."""
+    from cocogames.controllers import Knowledge, Observation
+    from cocogames.controllers.coco import CocoController
+    from cocogames.models.roi import Roi
+    from cocogames.world.beliefs import Beacons, Beliefs, Deliveries
+
+    n, t = 4, 10.0
+    pos = np.array([[0.0, 0, 20], [50, 0, 20], [90, 0, 20], [0, 60, 20]])
+    vel = np.zeros((n, 3))
+    vel[1] = [1.0, 0, 0]
+    beliefs = Beliefs(n, max_age=3.0)
+    sent = Beacons(np.array([1, 3]), np.array([t - 0.5, t - 3.5]), pos[[1, 3]], vel[[1, 3]],
+                   np.array([0, 1, 1]), np.array([0]))  # 1 says it hears 0
+    beliefs.update(sent, Deliveries(np.array([0, 1]), np.array([0, 0]), np.array([t - 0.4,
+                                                                                  t - 3.4])))
+    beliefs.forget(t)
+    hops = np.full((n, n), np.inf)
+    np.fill_diagonal(hops, 0.0)
+    hops[0, 2] = 2.0
+    own_links = np.zeros((n, n), bool)
+    obs = Observation(t, pos, vel, Roi.from_ue_positions(pos[:, :2]), hops, 1.0, 5.0,
+                      Knowledge(t, beliefs, pos, vel, own_links))
+    ids, p, v, h = CocoController().local_members(obs, 0)
+    assert ids.tolist() == [0, 1]
+    np.testing.assert_allclose(p[1], pos[1] + vel[1] * 0.5)
+    np.testing.assert_array_equal(h, [[0, 1], [1, 0]])
+
+
 # --- with NS-3 -------------------------------------------------------------------------------
 
 @pytest.mark.ns3
@@ -379,6 +413,30 @@ def test_beacons_cross_two_hops_over_olsr(ns3mod):
         [(_, got)] = net.receive()
         assert got.sent == 4 and len(got.message) == 4
         assert net.send_refusals == 0 and net.stray_datagrams == 0
+
+
+@pytest.mark.ns3
+def test_beacons_are_addressed_from_the_table_at_their_send_time(ns3mod):
+    """Oracle: the documented addressing rule (send-time table, issue 15), on a hand-made case.
+    Two UAVs 100 m apart (out of the 51.4 m range, fading off): the table read at t = 0 has no
+    route. They jump to 20 m apart for the next stage ("hold"), where OLSR (HELLO 0.25 s) has
+    the link long before a beacon sent at t = 0.95 s: each addresses the other (sent = 2) and
+    both are delivered, though the read at the start of the stage had no route. A beacon sent
+    at once (t = 0) is sent when no route exists yet: addressed to nobody."""
+    far, near = line(2, 100.0), line(2, 20.0)
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="fast", motion="hold") as net:
+        assert np.isinf(net.step(far, 0.0).hop_counts[0, 1])
+        late, early = beacon_round(near, [0.95, 0.95], [[], []]), \
+            beacon_round(near, [0.0, 0.0], [[], []])
+        net.send(late, 1)
+        net.send(early, 1)
+        assert net.step(near, 1.0).hop_counts[0, 1] == 1
+        reported = net.receive()
+        # the early round was addressed to nobody: it has nothing to report
+        assert len(reported) == 1 and reported[0][0] is late
+        got = reported[0][1]
+        assert got.sent == 2 and sorted(got.receiver.tolist()) == [0, 1]
+    assert net.send_refusals == 0
 
 
 @pytest.mark.ns3
