@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .schema import ConfigError, check, suggest
+from .schema import ConfigError, check, check_fields, suggest
 
 __all__ = [
     "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "NS3_PROFILES",
@@ -79,6 +79,7 @@ class ChannelParams:
     fading: bool = True
 
     def __post_init__(self) -> None:
+        check_fields(self, "channel")
         for name in ("tx_power_dbm", "ref_loss_db", "exponent", "ref_distance_m",
                      "fading_var_db2", "sensitivity_dbm"):
             value = getattr(self, name)
@@ -123,6 +124,7 @@ class RoiParams:
     sigma_min: float = 10.0
 
     def __post_init__(self) -> None:
+        check_fields(self, "roi")
         check(_finite(self.cell_size) and self.cell_size > 0, "roi.cell_size",
               f"must be > 0 m, got {self.cell_size}")
         check(_finite(self.level) and 0.0 < self.level < 1.0, "roi.level",
@@ -149,6 +151,7 @@ class SwarmParams:
     accel_step: float = 1.0
 
     def __post_init__(self):
+        check_fields(self, "swarm")
         check(self.n_uavs >= 1, "swarm.n_uavs", f"need at least one UAV, got {self.n_uavs}")
         check(self.altitude >= 0, "swarm.altitude", f"must be >= 0 m, got {self.altitude}")
         check(self.spacing is None or self.spacing > 0, "swarm.spacing", f"must be > 0 m, got {self.spacing}")
@@ -187,14 +190,18 @@ class UeParams:
     radius: float = 1.0
 
     def __post_init__(self):
+        check_fields(self, "ues")
         check(self.n_ues is None or self.n_ues >= 1, "ues.n_ues",
               f"need at least one UE, got {self.n_ues}")
         check(self.spread is None or all(s >= 0 for s in self.spread), "ues.spread",
               "must be >= 0 m")
         if self.motion is not None:
             choice(self.motion, UE_MOTIONS, "ues.motion")
+        check(self.height >= 0, "ues.height", f"must be >= 0 m, got {self.height}")
         check(self.speed >= 0, "ues.speed", f"must be >= 0 m/s, got {self.speed}")
         check(self.hold >= 0, "ues.hold", f"must be >= 0 s, got {self.hold}")
+        check(self.goal_distance >= 0, "ues.goal_distance",
+              f"must be >= 0 m, got {self.goal_distance}")
         check(self.goal_spread >= 0, "ues.goal_spread", "must be >= 0 m")
         check(self.radius > 0, "ues.radius", "must be > 0 m")
         choice(self.avoidance, AVOIDANCE, "ues.avoidance")
@@ -239,6 +246,7 @@ class GameParams:
     threads: int = 0
 
     def __post_init__(self):
+        check_fields(self, "game")
         check(self.hop_limit >= 1, "game.hop_limit", f"must be >= 1, got {self.hop_limit}")
         check(self.alpha_a >= 0, "game.alpha_a", "must be >= 0")
         check(self.alpha_b >= 0, "game.alpha_b", "must be >= 0")
@@ -269,6 +277,7 @@ class NetworkParams:
     hop_latency: float = 0.002
 
     def __post_init__(self):
+        check_fields(self, "network")
         check(self.link_hold >= 0, "network.link_hold", f"must be >= 0 s, got {self.link_hold}")
         check(_finite(self.hop_latency) and self.hop_latency > 0, "network.hop_latency",
               f"must be > 0 s, got {self.hop_latency}")
@@ -294,6 +303,7 @@ class InformationParams:
     loss_rate: float = 0.0
 
     def __post_init__(self):
+        check_fields(self, "information")
         choice(self.mode, INFORMATION_MODES, "information.mode")
         check(self.period is None or (_finite(self.period) and self.period > 0),
               "information.period", f"must be > 0 s, got {self.period}")
@@ -310,6 +320,7 @@ class DiskParams:
     radius: float = 60.0
 
     def __post_init__(self):
+        check_fields(self, "disk")
         check(self.radius > 0, "disk.radius", f"must be > 0 m, got {self.radius}")
 
 
@@ -351,6 +362,7 @@ class AdaptiveParams:
     consensus: bool = True
 
     def __post_init__(self):
+        check_fields(self, "adaptive")
         check(self.gain > 0, "adaptive.gain", f"must be > 0 1/s, got {self.gain}")
         check(self.adapt_gain > 0, "adaptive.adapt_gain", f"must be > 0 1/m⁴, got {self.adapt_gain}")
         check(self.gamma >= 0, "adaptive.gamma", f"must be >= 0 m⁴/s², got {self.gamma}")
@@ -403,6 +415,7 @@ class Ns3Params:
         return out
 
     def __post_init__(self):
+        check_fields(self, "ns3")
         choice(self.profile, tuple(NS3_PROFILES), "ns3.profile")
         for key in ("hello_interval", "tc_interval"):
             value = getattr(self, key)
