@@ -62,13 +62,67 @@ def test_ns3_section_round_trips_and_is_validated():
     assert AnalyticBackend.options_section == "network"
     with make_backend(sc) as net:
         assert (net.hello_interval, net.tc_interval, net.warmup, net.motion) == \
-            (0.5, 1.0, Ns3Params().warmup, "glide")
+            (0.5, 1.0, Ns3Params().timers()["warmup"], "glide")
     with pytest.raises(ConfigError, match="ns3.hello_interval"):
         Scenario.from_dict({"ns3": {"hello_interval": 0.0}})
     with pytest.raises(ConfigError, match="ns3.motion"):
         Scenario.from_dict({"ns3": {"motion": "teleport"}})
     with pytest.raises(ConfigError, match="unknown key 'ns3.hello'"):
         Scenario.from_dict({"ns3": {"hello": 1.0}})
+
+
+def test_olsr_profiles_are_the_documented_timer_sets():
+    """Oracles: hand values. "paper" is NS-3's (and RFC 3626's) OLSR default, HELLO 2 s and
+    TC 5 s (the authors' ROS-NS-3 bridge left them at that), with a 20 s warm-up; "fast" is
+    HELLO 0.25 s / TC 0.5 s with 3 s. Explicit hello_interval, tc_interval and warmup override
+    the profile one by one; the profile survives the TOML round trip; an unknown profile is
+    refused in one line that names the key and suggests the closest name."""
+    assert Ns3Params(profile="paper").timers() == {"hello_interval": 2.0, "tc_interval": 5.0,
+                                                   "warmup": 20.0}
+    assert Ns3Params(profile="fast").timers() == {"hello_interval": 0.25, "tc_interval": 0.5,
+                                                  "warmup": 3.0}
+    assert Ns3Params(profile="paper", hello_interval=1.0).timers() == {
+        "hello_interval": 1.0, "tc_interval": 5.0, "warmup": 20.0}
+    assert Ns3Params(profile="fast", warmup=0.0).timers()["warmup"] == 0.0
+    sc = Scenario.from_dict({"scenario": {"backend": "ns3"}, "ns3": {"profile": "fast"}})
+    assert sc.ns3.profile == "fast" and Scenario.from_dict(sc.to_dict()) == sc
+    with pytest.raises(ConfigError, match="ns3.profile") as info:
+        Scenario.from_dict({"ns3": {"profile": "papers"}})
+    assert "did you mean 'paper'" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_game_is_played_with_the_uavs_whose_messages_arrived():
+    """Oracle: the membership rule of CocoController.local_members (issue 15), on a hand-made
+    view of UAV 0 (k = 3). UAV 1's message arrived 0.5 s ago but 0's routing table has no route
+    to it at this instant (a route at the fading margin that flickered off): 1 is a member, at
+    its predicted position, one hop away in the game (0 hears it per its own neighbour list).
+    UAV 2 is two hops away in 0's table but 0 never heard from it: not a member (0 does not
+    know where it is). UAV 3's message is older than max_age (3 s): forgotten, not a member."""
+    from cocogames.controllers import Knowledge, Observation
+    from cocogames.controllers.coco import CocoController
+    from cocogames.models.roi import Roi
+    from cocogames.world.beliefs import Beacons, Beliefs, Deliveries
+
+    n, t = 4, 10.0
+    pos = np.array([[0.0, 0, 20], [50, 0, 20], [90, 0, 20], [0, 60, 20]])
+    vel = np.zeros((n, 3))
+    vel[1] = [1.0, 0, 0]
+    beliefs = Beliefs(n, max_age=3.0)
+    sent = Beacons(np.array([1, 3]), np.array([t - 0.5, t - 3.5]), pos[[1, 3]], vel[[1, 3]],
+                   np.array([0, 1, 1]), np.array([0]))  # 1 says it hears 0
+    beliefs.update(sent, Deliveries(np.array([0, 1]), np.array([0, 0]), np.array([t - 0.4,
+                                                                                  t - 3.4])))
+    beliefs.forget(t)
+    hops = np.full((n, n), np.inf)
+    np.fill_diagonal(hops, 0.0)
+    hops[0, 2] = 2.0
+    own_links = np.zeros((n, n), bool)
+    obs = Observation(t, pos, vel, Roi.from_ue_positions(pos[:, :2]), hops, 1.0, 5.0,
+                      Knowledge(t, beliefs, pos, vel, own_links))
+    ids, p, v, h = CocoController().local_members(obs, 0)
+    assert ids.tolist() == [0, 1]
+    np.testing.assert_allclose(p[1], pos[1] + vel[1] * 0.5)
+    np.testing.assert_array_equal(h, [[0, 1], [1, 0]])
 
 
 # --- with NS-3 -------------------------------------------------------------------------------
@@ -78,12 +132,32 @@ def test_line_of_five_hop_counts(ns3mod):
     """Oracle: hand-known hop counts. Five UAVs 40 m apart (range at -82 dBm is 51.4 m, so only
     neighbours on the line hear each other), fading off: OLSR's tables give |i - j| hops."""
     assert 40.0 < NO_FADING.range_m() < 80.0
-    with ns3mod.Ns3Backend(5, NO_FADING, seed=0) as net:
+    with ns3mod.Ns3Backend(5, NO_FADING, seed=0, profile="fast") as net:
         state = net.step(line(5, 40.0), 0.0)
     idx = np.arange(5)
     expected = np.abs(idx[:, None] - idx[None, :]).astype(float)
     np.testing.assert_array_equal(state.hop_counts, expected)
     np.testing.assert_array_equal(state.links, expected == 1)
+
+
+@pytest.mark.ns3
+@pytest.mark.parametrize("profile", ["paper", "fast"])
+def test_profile_sets_the_olsr_timers_inside_ns3(ns3mod, profile):
+    """Oracle: the profile table (NS3_PROFILES, hand values checked above). The HelloInterval
+    and TcInterval attributes read back from every node's OLSR routing protocol are the
+    profile's, and NS-3's clock at the first read is the profile's warm-up."""
+    from cocogames.config.sections import NS3_PROFILES
+
+    want = NS3_PROFILES[profile]
+    with ns3mod.Ns3Backend(3, NO_FADING, seed=0, profile=profile) as net:
+        net.step(line(3, 30.0), 0.0)
+        assert ns3mod.ns.Simulator.Now().GetSeconds() == pytest.approx(want["warmup"])
+        for proto in net._olsr:
+            for attribute, key in (("HelloInterval", "hello_interval"),
+                                   ("TcInterval", "tc_interval")):
+                value = ns3mod.ns.TimeValue()
+                proto.GetAttribute(attribute, value)
+                assert value.Get().GetSeconds() == pytest.approx(want[key])
 
 
 @pytest.mark.ns3
@@ -98,7 +172,7 @@ def test_parity_with_analytic_backend_on_static_layouts(ns3mod):
         rng = np.random.default_rng([seed, 99])
         pos = np.column_stack([rng.uniform(0.0, 120.0, (n, 2)), np.full(n, 20.0)])
         analytic = hop_counts_from_links(link_graph(pos, None, NO_FADING))
-        with ns3mod.Ns3Backend(n, NO_FADING, seed=seed, warmup=5.0) as net:
+        with ns3mod.Ns3Backend(n, NO_FADING, seed=seed, profile="fast", warmup=5.0) as net:
             net.step(pos, 0.0)
             state = net.step(pos, 1.0)
         agree += int(np.sum(state.hop_counts[off] == analytic[off]))
@@ -224,27 +298,26 @@ def test_broken_link_expires_with_the_neighbour_hold_time(ns3mod):
     second read in "glide" motion (it broke at t = 0.39 s, while gliding); with NS-3's default
     HELLO 2 s (hold 6 s) the dead route is still in the table one stage later."""
     near, far = line(2, 20.0), line(2, 100.0)
-    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="hold") as net:
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="fast", motion="hold") as net:
         assert net.step(near, 0.0).hop_counts[0, 1] == 1
         assert np.isinf(net.step(far, 1.0).hop_counts[0, 1])
-    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="glide") as net:
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="fast", motion="glide") as net:
         assert net.step(near, 0.0).hop_counts[0, 1] == 1
         net.step(far, 1.0)
         assert np.isinf(net.step(far, 2.0).hop_counts[0, 1])
-    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, motion="hold", warmup=20.0,
-                           **ns3mod.OLSR_DEFAULT_TIMERS) as net:
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="paper", motion="hold") as net:
         assert net.step(near, 0.0).hop_counts[0, 1] == 1
         state = net.step(far, 1.0)
         assert state.hop_counts[0, 1] == 1 and not state.links[0, 1]  # stale: no link, still a route
 
 
 @pytest.mark.ns3
-def test_chosen_timers_are_fresher_than_ns3_defaults(ns3mod):
+def test_fast_timers_are_fresher_than_ns3_defaults(ns3mod):
     """Oracle: BFS over the instantaneous link graph (ns3.staleness). In a swarm moving at
-    5 m/s, the default [ns3] timers disagree with it on fewer pairs than NS-3's own
-    HELLO 2 s / TC 5 s, and on under 15% of pairs on average."""
-    mine = ns3mod.staleness(8, stages=20, seed=0, warmup=5.0)
-    stock = ns3mod.staleness(8, stages=20, seed=0, warmup=20.0, **ns3mod.OLSR_DEFAULT_TIMERS)
+    5 m/s, the "fast" profile's tables disagree with it on fewer pairs than the "paper"
+    profile's (NS-3's own HELLO 2 s / TC 5 s), and on under 15% of pairs on average."""
+    mine = ns3mod.staleness(8, stages=20, seed=0, profile="fast", warmup=5.0)
+    stock = ns3mod.staleness(8, stages=20, seed=0, profile="paper")
     assert mine["mismatch"].mean() < stock["mismatch"].mean()
     assert mine["mismatch"].mean() < 0.15
 
@@ -340,6 +413,30 @@ def test_beacons_cross_two_hops_over_olsr(ns3mod):
         [(_, got)] = net.receive()
         assert got.sent == 4 and len(got.message) == 4
         assert net.send_refusals == 0 and net.stray_datagrams == 0
+
+
+@pytest.mark.ns3
+def test_beacons_are_addressed_from_the_table_at_their_send_time(ns3mod):
+    """Oracle: the documented addressing rule (send-time table, issue 15), on a hand-made case.
+    Two UAVs 100 m apart (out of the 51.4 m range, fading off): the table read at t = 0 has no
+    route. They jump to 20 m apart for the next stage ("hold"), where OLSR (HELLO 0.25 s) has
+    the link long before a beacon sent at t = 0.95 s: each addresses the other (sent = 2) and
+    both are delivered, though the read at the start of the stage had no route. A beacon sent
+    at once (t = 0) is sent when no route exists yet: addressed to nobody."""
+    far, near = line(2, 100.0), line(2, 20.0)
+    with ns3mod.Ns3Backend(2, NO_FADING, seed=0, profile="fast", motion="hold") as net:
+        assert np.isinf(net.step(far, 0.0).hop_counts[0, 1])
+        late, early = beacon_round(near, [0.95, 0.95], [[], []]), \
+            beacon_round(near, [0.0, 0.0], [[], []])
+        net.send(late, 1)
+        net.send(early, 1)
+        assert net.step(near, 1.0).hop_counts[0, 1] == 1
+        reported = net.receive()
+        # the early round was addressed to nobody: it has nothing to report
+        assert len(reported) == 1 and reported[0][0] is late
+        got = reported[0][1]
+        assert got.sent == 2 and sorted(got.receiver.tolist()) == [0, 1]
+    assert net.send_refusals == 0
 
 
 @pytest.mark.ns3
