@@ -121,7 +121,16 @@ def test_hover_on_a_uav_shows_its_state_and_routing_neighbours(report, default_r
     nbrs = sorted(set(last.loc[last["i"] == 3, "j"]) | set(last.loc[last["j"] == 3, "i"]))
     assert "UAV 3" in text
     assert f"routing neighbours (1 hop): {', '.join(map(str, nbrs))} ({len(nbrs)})" in text
-    assert "speed" in text and "N" in text
+    assert "speed" in text
+    # the default run plays its games over beliefs: the hover names the routing view for what
+    # it is, the UAVs within k = 3 hops over the last stage's links (BFS over links.parquet)
+    import networkx as nx
+    g = nx.Graph(list(zip(last["i"], last["j"])))
+    g.add_nodes_from(range(5))
+    within = sorted(j for j, d in nx.single_source_shortest_path_length(g, 3, cutoff=3).items()
+                    if j != 3)
+    assert (f"within 3 hops (routing view): {', '.join(map(str, within))} ({len(within)})"
+            in text)
 
 
 def test_summary_numbers_on_the_page_equal_summary_json(report, default_run_dir):

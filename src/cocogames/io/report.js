@@ -114,7 +114,9 @@
           }
           text += `N<sub>i</sub> (disk, ≤ ${nb.radius} m): ${idList(near)}`;
         } else if (F.has_links) {
-          text += `${nb.plays ? "N<sub>i</sub>" : "scored neighbourhood"} (≤ ${nb.k} hops): ` +
+          const label = !nb.plays ? "scored neighbourhood"
+            : nb.beliefs ? "within " + nb.k + " hops (routing view)" : "N<sub>i</sub>";
+          text += `${label}${nb.beliefs && nb.plays ? "" : ` (≤ ${nb.k} hops)`}: ` +
             idList(withinHops(adj, i, nb.k));
         }
         if (age.mean_info_age_s && age.mean_info_age_s[f] !== null) {

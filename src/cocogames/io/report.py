@@ -236,7 +236,8 @@ def playback_data(run) -> dict:
     if sc.controller == "disk":
         neigh = {"kind": "disk", "radius": sc.disk.radius}
     else:
-        neigh = {"kind": "hops", "k": sc.game.hop_limit, "plays": sc.controller == "coco"}
+        neigh = {"kind": "hops", "k": sc.game.hop_limit, "plays": sc.controller == "coco",
+                 "beliefs": sc.information.mode == "network"}
     n_uavs = sc.swarm.n_uavs
     return {
         "t": [float(t) for t in t_shown],
@@ -625,6 +626,11 @@ def _legend_text(sc, data) -> str:
     if neigh["kind"] == "disk":
         nb = (f"the <code>disk</code> controller's neighbourhood N<sub>i</sub> is the UAVs "
               f"within {neigh['radius']:g} m")
+    elif neigh["plays"] and neigh.get("beliefs"):
+        nb = (f"each UAV's stage game is played over N<sub>i</sub>, the UAVs it holds a fresh "
+              f"belief of (their state messages reached it); the hover shows the UAVs within "
+              f"k = {neigh['k']} hops over these links, the routing view N<sub>i</sub> "
+              "approximates")
     elif neigh["plays"]:
         nb = (f"N<sub>i</sub> is the UAVs within k = {neigh['k']} hops over these links, "
               "the neighbourhood of each UAV's stage game")
