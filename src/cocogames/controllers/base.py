@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from cocogames.models.dynamics import predict
+from cocogames.models.graph import HopCounts
 from cocogames.models.roi import Roi
 from cocogames.world.beliefs import Beliefs, LocalView
 
@@ -45,10 +46,18 @@ class Knowledge:
     beliefs: Beliefs
     own_pos: np.ndarray
     own_vel: np.ndarray
-    neighbours: np.ndarray  # [n, n] bool: the UAVs each UAV hears directly (routing view)
+    #: the UAVs each UAV hears directly: the routing view's one-hop entries (a HopCounts cut
+    #: at 1 hop; an ``[n, n]`` bool matrix is converted)
+    neighbours: HopCounts
+
+    def __post_init__(self):
+        if not isinstance(self.neighbours, HopCounts):
+            one = np.where(np.asarray(self.neighbours, dtype=bool), 1.0, np.inf)
+            object.__setattr__(self, "neighbours", HopCounts.from_dense(one, k_max=1))
 
     def view(self, i: int) -> LocalView:
-        return self.beliefs.view(i, self.t, self.own_pos[i], self.own_vel[i], self.neighbours[i])
+        return self.beliefs.view(i, self.t, self.own_pos[i], self.own_vel[i],
+                                 self.neighbours.row(i)[0])
 
 
 @dataclass(frozen=True)
@@ -68,8 +77,10 @@ class Observation:
         Positions (m) and velocities (m/s) of the UAVs.
     roi : Roi
         The region of interest built from the UEs' current positions.
-    hop_counts : ``[n, n]`` float
-        Routing-table hop counts from the network backend (``inf`` = no route).
+    hop_counts : HopCounts
+        Routing-table hop counts from the network backend, sparse (``hop_counts[i, ids]``,
+        ``hop_counts.row(i)``, ``hop_counts.neighbourhoods(k)``; ``inf`` = no route within
+        ``hop_counts.k_max``). An ``[n, n]`` table passed in is converted.
     tau : float
         Stage period, s.
     v_max : float
@@ -80,10 +91,13 @@ class Observation:
     uav_pos: np.ndarray
     uav_vel: np.ndarray
     roi: Roi
-    hop_counts: np.ndarray
+    hop_counts: HopCounts
     tau: float
     v_max: float
     knowledge: Knowledge | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "hop_counts", HopCounts.coerce(self.hop_counts))
 
     @property
     def n_uavs(self) -> int:
@@ -101,8 +115,12 @@ class Observation:
             return self.knowledge.view(i)
         n = self.n_uavs
         ids = np.concatenate([[i], np.delete(np.arange(n), i)]).astype(int)
-        links = np.isfinite(self.hop_counts) & (self.hop_counts == 1)
-        links = (links | links.T)[np.ix_(ids, ids)]
+        pairs = self.hop_counts.one_hop().pairs()
+        where = np.empty(n, dtype=np.int64)
+        where[ids] = np.arange(n)
+        links = np.zeros((n, n), dtype=bool)  # a LocalView of everything is [n, n] by design
+        links[where[pairs[:, 0]], where[pairs[:, 1]]] = True
+        links |= links.T
         return LocalView(ids, self.uav_pos[ids], self.uav_vel[ids], np.zeros(n), links)
 
 
@@ -119,7 +137,7 @@ class Decision:
     planned_pos : ``[n, 3]``
         Where the controller expects each UAV after the stage (metres); the payoff metric is
         evaluated there.
-    hop_counts : ``[n, n]`` float or None
+    hop_counts : HopCounts or None
         The hop counts the controller's neighbourhoods came from (the routing view, or the
         disk graph of the ``disk`` baseline); None for a controller that plays no game, whose
         decision is then scored over the observed routing view.
@@ -138,14 +156,18 @@ class Decision:
     kind: str
     command: np.ndarray
     planned_pos: np.ndarray
-    hop_counts: np.ndarray | None = None
+    hop_counts: HopCounts | np.ndarray | None = None
     hop_limit: int | None = None
     info: dict[str, Any] = field(default_factory=dict)
     neighbourhoods: list | None = None
 
+    def __post_init__(self):
+        if self.hop_counts is not None:
+            self.hop_counts = HopCounts.coerce(self.hop_counts)
+
     @classmethod
     def accelerations(cls, accel: np.ndarray, obs: Observation, *,
-                      hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
+                      hop_counts: HopCounts | np.ndarray | None = None, hop_limit: int | None = None,
                       neighbourhoods: list | None = None, **info) -> Decision:
         """Hold accelerations ``[n, 2]`` for the stage; planned = the unclipped prediction."""
         accel = np.asarray(accel, dtype=float)
@@ -155,7 +177,7 @@ class Decision:
 
     @classmethod
     def velocities(cls, vel: np.ndarray, obs: Observation, *,
-                   hop_counts: np.ndarray | None = None, hop_limit: int | None = None,
+                   hop_counts: HopCounts | np.ndarray | None = None, hop_limit: int | None = None,
                    neighbourhoods: list | None = None, **info) -> Decision:
         """Hold velocities ``[n, 2]`` (clipped to ``v_max``) for the stage."""
         u = np.clip(np.asarray(vel, dtype=float), -obs.v_max, obs.v_max)

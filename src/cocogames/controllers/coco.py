@@ -16,6 +16,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from cocogames.config.sections import (
     DEFAULT_CHANNEL,
@@ -27,20 +28,24 @@ from cocogames.config.sections import (
 )
 from cocogames.game import StageSolver, StageTables, make_solver
 from cocogames.models.dynamics import acceleration_grid
-from cocogames.models.graph import hop_counts_from_links, neighbourhoods
+from cocogames.models.graph import HopCounts, LinkGraph, hop_counts_from_links, neighbourhoods
 
 from .base import Controller, Decision, Observation
 
 __all__ = ["CocoController", "DiskController", "disk_hop_counts"]
 
 
-def disk_hop_counts(uav_pos: np.ndarray, radius: float) -> np.ndarray:
-    """Hop counts whose 1-hop pairs are exactly the UAVs within ``radius`` metres."""
+def disk_hop_counts(uav_pos: np.ndarray, radius: float,
+                    max_hops: float = np.inf) -> HopCounts:
+    """Hop counts (up to ``max_hops``) whose 1-hop pairs are exactly the UAVs within ``radius``
+    metres (a k-d tree; sparse)."""
     pos = np.asarray(uav_pos, dtype=float)
-    d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
-    links = d <= radius
-    np.fill_diagonal(links, False)
-    return hop_counts_from_links(links)
+    pairs = cKDTree(pos).query_pairs(radius * (1 + 1e-9) + 1e-9, output_type="ndarray")
+    pairs = pairs.reshape(-1, 2)
+    d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=-1)
+    pairs = pairs[d <= radius]
+    return HopCounts.from_links(LinkGraph.from_pairs(len(pos), pairs[:, 0], pairs[:, 1]),
+                                max_hops)
 
 
 class CocoController(Controller):
@@ -251,8 +256,8 @@ class DiskController(CocoController):
         return cls(scenario.game, radius=scenario.disk.radius, swarm=scenario.swarm,
                    channel=scenario.channel, ue_height=scenario.ues.height)
 
-    def neighbourhood_hop_counts(self, obs: Observation) -> np.ndarray:
-        return disk_hop_counts(obs.uav_pos, self.radius)
+    def neighbourhood_hop_counts(self, obs: Observation) -> HopCounts:
+        return disk_hop_counts(obs.uav_pos, self.radius, self.hop_limit)
 
     def local_members(self, obs: Observation, i: int):
         """UAV i's disk game from its own view: the UAVs it *believes* are within the radius

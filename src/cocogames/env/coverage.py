@@ -245,6 +245,8 @@ class CocoCoverageEnv(ParallelEnv):
                 self._host.rebuild(sc)
             backend = self._host
         self.sim = Simulator(sc, backend=backend)
+        # every route, not only those within k: the observations' "hops" show the far ones
+        self.sim.backend.max_hops = None
         self.agents = list(self.possible_agents)
         self.last_error = None
         self._start = time.perf_counter()
@@ -541,7 +543,7 @@ class CocoCoverageEnv(ParallelEnv):
         traj = now if res.trajectory.empty else pd.concat([res.trajectory, now],
                                                           ignore_index=True)
         return dataclasses.replace(res, trajectory=traj, rois=[*res.rois, self._obs.roi],
-                                   final_links=sim.links.copy())
+                                   final_links=sim.links.toarray())
 
 
 def _choice(value, options, key: str) -> None:

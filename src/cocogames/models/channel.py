@@ -23,6 +23,8 @@ __all__ = [
     "rss_between_dbm",
     "sample_fading_db",
     "sample_link_fading_db",
+    "link_cutoff_m",
+    "distance_for_rss_m",
 ]
 
 
@@ -83,3 +85,21 @@ def sample_link_fading_db(rng: np.random.Generator, n: int,
     """
     upper = np.triu(sample_fading_db(rng, (n, n), params), k=1)
     return upper + upper.T
+
+
+def distance_for_rss_m(rss_dbm, params: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
+    """The distance at which the expected RSS falls to ``rss_dbm`` (the inverse of
+    :func:`expected_rss_dbm`; ``d0`` where even ``d0`` is weaker)."""
+    excess = params.tx_power_dbm - params.ref_loss_db - np.asarray(rss_dbm, dtype=float)
+    return params.ref_distance_m * 10.0 ** (np.maximum(excess, 0.0) / (10.0 * params.exponent))
+
+
+def link_cutoff_m(params: ChannelParams = DEFAULT_CHANNEL, sigmas: float = 5.0) -> float:
+    """The distance beyond which a link is practically impossible: its expected RSS plus
+    ``sigmas`` fading standard deviations falls short of the sensitivity (about 451 m with the
+    defaults); without fading, the exact link range (about 51.5 m). No link is possible at any
+    distance when even ``d0`` falls short: then 0."""
+    margin = sigmas * params.fading_std_db if params.fading and params.fading_var_db2 > 0 else 0.0
+    if params.tx_power_dbm - params.ref_loss_db + margin < params.sensitivity_dbm:
+        return 0.0
+    return float(distance_for_rss_m(params.sensitivity_dbm - margin, params))

@@ -7,29 +7,31 @@ hop counts are shortest-hop paths over that undirected graph, which is what OLSR
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
+from scipy.spatial import cKDTree
 
 from cocogames.config.sections import NetworkParams
 from cocogames.config.streams import DELIVERY_STREAM, METRIC_STREAM, NETWORK_STREAM, stream
 from cocogames.models.channel import (
     DEFAULT_CHANNEL,
     ChannelParams,
+    distance_for_rss_m,
+    link_cutoff_m,
     rss_between_dbm,
     sample_fading_db,
-    sample_link_fading_db,
 )
-from cocogames.models.graph import hop_counts_from_links
+from cocogames.models.graph import HopCounts, LinkGraph
 from cocogames.world.beliefs import Beacons, Deliveries
 
 from .base import NetworkBackend, NetworkState
 
-__all__ = ["AnalyticBackend", "faded_hop_counts", "link_graph"]
+__all__ = ["AnalyticBackend", "faded_hop_counts", "link_graph", "sample_links",
+           "best_faded_rss_dbm"]
 
 
 def link_graph(uav_pos: np.ndarray, fading_db: np.ndarray | None = None,
                channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
-    """Which UAV pairs can hear each other.
+    """Which UAV pairs can hear each other (dense: small swarms and tests; the backend uses
+    :func:`sample_links`).
 
     Parameters
     ----------
@@ -49,9 +51,94 @@ def link_graph(uav_pos: np.ndarray, fading_db: np.ndarray | None = None,
     return links
 
 
+def _candidate_pairs(pos: np.ndarray, radius: float) -> np.ndarray:
+    """``[P, 2]`` the pairs ``i < j`` within ``radius`` m (a hair more), sorted row-major."""
+    if pos.shape[0] < 2 or radius <= 0:
+        return np.zeros((0, 2), np.int64)
+    pairs = cKDTree(pos).query_pairs(radius * (1 + 1e-9) + 1e-9, output_type="ndarray")
+    pairs = pairs.astype(np.int64)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def sample_links(uav_pos: np.ndarray, rng: np.random.Generator | None,
+                 channel: ChannelParams = DEFAULT_CHANNEL) -> LinkGraph:
+    """One faded realisation of the UAV link graph, sparse.
+
+    Candidates are the pairs within :func:`~cocogames.models.channel.link_cutoff_m` (5 fading
+    standard deviations; the exact range without fading), from a k-d tree. The draw is one
+    normal per *ordered* candidate pair ``(i, j)``, the diagonal included, in row-major order,
+    and the link (i, j) uses the draw of ``(min, max)``: when every pair is a candidate (a
+    small swarm) this consumes the stream as ``sample_link_fading_db(rng, n)`` does and gives
+    the links of ``link_graph(pos, that draw)`` exactly. ``rng`` None (or no fading): the
+    expected channel, no draws.
+    """
+    pos = np.asarray(uav_pos, dtype=float)
+    n = pos.shape[0]
+    pairs = _candidate_pairs(pos, link_cutoff_m(channel))
+    i, j = pairs[:, 0], pairs[:, 1]
+    rss = rss_between_dbm(pos[i], pos[j], channel)
+    if rng is not None and channel.fading and channel.fading_var_db2 > 0:
+        ordered = np.sort(np.concatenate([i * n + j, j * n + i,
+                                          np.arange(n, dtype=np.int64) * (n + 1)]))
+        draws = sample_fading_db(rng, len(ordered), channel)
+        rss = rss + draws[np.searchsorted(ordered, i * n + j)]
+    keep = rss >= channel.sensitivity_dbm
+    return LinkGraph(n, i[keep] * n + j[keep])
+
+
+def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.Generator | None,
+                       channel: ChannelParams = DEFAULT_CHANNEL, sigmas: float = 5.0
+                       ) -> np.ndarray:
+    """Every UE's best faded RSS over the UAVs, ``[m]`` dBm, from one fading draw per
+    candidate (UE, UAV) pair, without the ``[m, n]`` table.
+
+    The candidates come in two rounds, each drawn in row-major (UE, UAV) order: first every
+    UAV within :func:`~cocogames.models.channel.link_cutoff_m` of the UE, and its nearest UAV
+    where none is; then, for a UE whose best so far leaves room, every further UAV whose
+    expected RSS plus ``sigmas`` standard deviations reaches that best (one farther out would
+    need a draw above ``sigmas`` standard deviations to win). When every UAV is within the
+    cutoff of every UE (a small swarm) this is ``(rss + sample_fading_db(rng, (m, n))).max(1)``
+    exactly, draw for draw.
+    """
+    uav = np.asarray(uav_pos, dtype=float)
+    ue = np.asarray(ue_pos, dtype=float)
+    m, n = ue.shape[0], uav.shape[0]
+    if m == 0:
+        return np.zeros(0)
+    tree = cKDTree(uav)
+    near_d, near = tree.query(ue, k=1)
+    r0 = link_cutoff_m(channel, sigmas)
+    first = cKDTree(ue).sparse_distance_matrix(tree, r0 * (1 + 1e-9) + 1e-9,
+                                               output_type="ndarray")
+    keys = np.union1d(first["i"].astype(np.int64) * n + first["j"],
+                      np.arange(m, dtype=np.int64) * n + near)
+    best = np.full(m, -np.inf)
+    fading = rng is not None and channel.fading and channel.fading_var_db2 > 0
+
+    def draw(keys):
+        u, a = keys // n, keys % n
+        rss = rss_between_dbm(ue[u], uav[a], channel)
+        if fading:
+            rss = rss + sample_fading_db(rng, len(keys), channel)
+        np.maximum.at(best, u, rss)
+
+    draw(keys)
+    if fading:
+        reach = distance_for_rss_m(best - sigmas * channel.fading_std_db, channel)
+        more = np.flatnonzero(reach > np.maximum(r0, near_d) * (1 + 1e-9))
+        if len(more):
+            lists = tree.query_ball_point(ue[more], reach[more] * (1 + 1e-9), return_sorted=True)
+            extra = np.concatenate([np.asarray(ls, np.int64) + u * n
+                                    for u, ls in zip(more, lists)])
+            extra = extra[~np.isin(extra, keys)]
+            if len(extra):
+                draw(np.sort(extra))
+    return best
+
+
 def faded_hop_counts(uav_positions, rng: np.random.Generator | None = None,
-               channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
-    """Hop counts over one faded realisation of the UAV link graph.
+                     channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
+    """Hop counts over one faded realisation of the UAV link graph (dense: small swarms).
 
     Parameters
     ----------
@@ -65,15 +152,19 @@ def faded_hop_counts(uav_positions, rng: np.random.Generator | None = None,
     ``[n, n]`` float: hops, 0 on the diagonal, ``inf`` where unreachable.
     """
     pos = np.asarray(uav_positions, dtype=float)
-    fading = None
-    if rng is not None and channel.fading:
-        fading = sample_link_fading_db(rng, pos.shape[0], channel)
-    return hop_counts_from_links(link_graph(pos, fading, channel))
+    links = sample_links(pos, rng if channel.fading else None, channel)
+    return HopCounts.from_links(links).toarray()
 
 
 class AnalyticBackend(NetworkBackend):
     """Routing over sampled faded links (no protocol delay), each link kept ``link_hold`` s
-    after it was last heard (the ``[network]`` section; default: :class:`NetworkParams`)."""
+    after it was last heard (the ``[network]`` section; default: :class:`NetworkParams`).
+
+    Everything is sparse: links from a k-d tree (:func:`sample_links`), the link hold as the
+    pairs heard within it, and the routing view as :class:`~cocogames.models.graph.HopCounts`
+    with shortest-hop predecessors, up to :attr:`max_hops` hops (None: every route; the
+    simulator sets the largest hop limit its run needs).
+    """
 
     name = "analytic"
     options_section = "network"
@@ -85,66 +176,84 @@ class AnalyticBackend(NetworkBackend):
         self._rng = stream(self.seed, NETWORK_STREAM)
         self._metric_rng = stream(self.seed, METRIC_STREAM)
         self.link_hold = float(NetworkParams().link_hold if link_hold is None else link_hold)
-        self._last_heard = np.full((self.n_uavs, self.n_uavs), -np.inf)
+        self._heard = np.zeros(0, np.int64)        # keys i * n + j (i < j) of links heard ...
+        self._heard_t = np.zeros(0)                # ... and when, last (within the hold)
         self.hop_latency = float(NetworkParams().hop_latency if hop_latency is None
                                  else hop_latency)
         self._msg_rng = stream(self.seed, DELIVERY_STREAM)
-        self._routed: np.ndarray | None = None     # the routing view's links, [n, n] bool
-        self._pred: np.ndarray | None = None       # shortest-hop predecessors, [n, n] int
+        self._routes: HopCounts | None = None      # the routing view, with predecessors
         self._pos: np.ndarray | None = None
         self._deferred: list = []                  # rounds sent before the first step
         self._delivered: list[Deliveries] = []
 
     def step(self, uav_pos: np.ndarray, t: float) -> NetworkState:
         pos = np.asarray(uav_pos, dtype=float)
-        fading = sample_link_fading_db(self._rng, pos.shape[0], self.channel)
-        links = link_graph(pos, fading, self.channel)
-        self._last_heard[links] = t
-        routed = (t - self._last_heard) <= self.link_hold + 1e-9
-        np.fill_diagonal(routed, False)
-        hop_counts, pred = shortest_path(csr_matrix(routed.astype(np.int8)), method="D",
-                                         directed=False, unweighted=True,
-                                         return_predecessors=True)
-        self._routed, self._pred, self._pos = routed, pred, pos
+        n = pos.shape[0]
+        links = sample_links(pos, self._rng, self.channel)
+        keys = np.concatenate([self._heard, links.keys])
+        times = np.concatenate([self._heard_t, np.full(len(links), float(t))])
+        order = np.lexsort((times, keys))                  # by key, then time: last = newest
+        keys, times = keys[order], times[order]
+        last = np.append(keys[1:] != keys[:-1], True) if len(keys) else np.zeros(0, bool)
+        keys, times = keys[last], times[last]
+        held = (t - times) <= self.link_hold + 1e-9
+        self._heard, self._heard_t = keys[held], times[held]
+        routed = LinkGraph(n, self._heard)
+        hops = HopCounts.from_links(routed, np.inf if self.max_hops is None else self.max_hops,
+                                    predecessors=True)
+        self._routes, self._pos = hops, pos
         deferred, self._deferred = self._deferred, []
-        for beacons, hop_limit, view in deferred:
-            self._route(beacons, hop_limit, hop_counts if view is None else view)
-        self._hop_counts = hop_counts
-        return NetworkState(hop_counts=hop_counts, links=links)
+        for beacons, hop_limit in deferred:
+            self._route(beacons, hop_limit)
+        return NetworkState(hop_counts=hops, links=links)
 
     carries_messages = True
 
     def send(self, beacons: Beacons, hop_limit: int) -> None:
         """Route a round of messages over the current routing view (a round sent before the
         first :meth:`step` is routed over that step's view)."""
-        if self._routed is None:
-            self._deferred.append((beacons, hop_limit, None))
+        if self._routes is None:
+            self._deferred.append((beacons, hop_limit))
             return
-        self._route(beacons, hop_limit, self._hop_counts)
+        self._route(beacons, hop_limit)
 
-    def _route(self, beacons: Beacons, hop_limit: int, hop_counts: np.ndarray) -> None:
+    def _route(self, beacons: Beacons, hop_limit: int) -> None:
         """Every message along the shortest-hop route of its sender's routing view, one hop at a
         time: a hop succeeds iff that link's faded RSS for this packet (a fresh draw per packet
         per hop) reaches the sensitivity; each hop costs ``hop_latency``. Vectorised over all
-        (message, destination) pairs: at most ``hop_limit`` passes."""
+        (message, destination) pairs, message-major, destinations in id order: at most
+        ``hop_limit`` passes."""
+        routes = self._routes
+        if hop_limit > routes.k_max:
+            raise ValueError(f"messages of {hop_limit} hops over routes cut at "
+                             f"{routes.k_max:g} hops (max_hops)")
         s = beacons.sender.astype(np.int64)
-        reach = (hop_counts[s] <= hop_limit) & (np.arange(self.n_uavs)[None, :] != s[:, None])
-        msg, dest = np.nonzero(reach)
+        start, stop = routes.indptr[s], routes.indptr[s + 1]
+        lens = stop - start
+        msg = np.repeat(np.arange(len(s), dtype=np.int64), lens)
+        entry = np.arange(lens.sum(), dtype=np.int64) - np.repeat(np.cumsum(lens) - lens, lens) \
+            + np.repeat(start, lens)
+        near = routes.hops[entry] <= hop_limit
+        msg, entry = msg[near], entry[near]
+        dest = routes.indices[entry]
         src = s[msg]
         ok = np.ones(len(msg), dtype=bool)
         cur = dest.copy()
         hops = np.zeros(len(msg), dtype=np.int64)
         ch, pos = self.channel, self._pos
+        at = entry                               # the entry (src, cur) of each pair
         active = cur != src
         while active.any():
             a = np.flatnonzero(active)
-            prev = self._pred[src[a], cur[a]]
+            prev = routes.pred[at[a]]
             rss = rss_between_dbm(pos[prev], pos[cur[a]], ch)
             if ch.fading:
                 rss = rss + self._msg_rng.normal(0.0, ch.fading_std_db, len(a))
             ok[a] &= rss >= ch.sensitivity_dbm
             hops[a] += 1
             cur[a] = prev
+            back = prev != src[a]
+            at[a[back]] = routes.entry_index(src[a[back]], prev[back])
             active = cur != src
         got = np.flatnonzero(ok)
         self._delivered.append((beacons, Deliveries(
@@ -159,3 +268,8 @@ class AnalyticBackend(NetworkBackend):
         rss = rss_between_dbm(np.asarray(ue_pos)[:, None, :], np.asarray(uav_pos)[None, :, :],
                               self.channel)
         return rss + sample_fading_db(self._metric_rng, rss.shape, self.channel)
+
+    def ue_best_rss_faded_dbm(self, uav_pos: np.ndarray, ue_pos: np.ndarray) -> np.ndarray:
+        """:func:`best_faded_rss_dbm` from the metric stream (sparse; the same draws as
+        :meth:`ue_rss_faded_dbm` when every UAV is within the cutoff of every UE)."""
+        return best_faded_rss_dbm(uav_pos, ue_pos, self._metric_rng, self.channel)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cocogames.config.sections import ChannelParams
+from cocogames.models.graph import HopCounts, LinkGraph
 from cocogames.world.beliefs import Beacons, Deliveries
 
 __all__ = ["NetworkBackend", "NetworkState"]
@@ -20,15 +21,21 @@ class NetworkState:
 
     Attributes
     ----------
-    hop_counts : numpy.ndarray, ``[n, n]`` float
-        ``hop_counts[i, j]`` is the hop count of i's route to j (i's routing table); 0 on the
-        diagonal, ``inf`` where i has no route. Need not be symmetric.
-    links : numpy.ndarray, ``[n, n]`` bool
-        The instantaneous one-hop link graph (symmetric), used for plots and staleness checks.
+    hop_counts : HopCounts
+        Every UAV's routing table (sparse): ``hop_counts[i, j]`` is the hop count of i's route
+        to j; 0 on the diagonal, ``inf`` where i has no route (within ``hop_counts.k_max``).
+        Need not be symmetric. A backend may pass an ``[n, n]`` table: it is converted.
+    links : LinkGraph
+        The instantaneous one-hop link graph (symmetric), used for plots and staleness checks;
+        an ``[n, n]`` bool matrix is converted.
     """
 
-    hop_counts: np.ndarray
-    links: np.ndarray
+    hop_counts: HopCounts
+    links: LinkGraph
+
+    def __post_init__(self):
+        object.__setattr__(self, "hop_counts", HopCounts.coerce(self.hop_counts))
+        object.__setattr__(self, "links", LinkGraph.coerce(self.links))
 
 
 class NetworkBackend(ABC):
@@ -43,6 +50,9 @@ class NetworkBackend(ABC):
     name: str = ""
     #: the scenario section whose fields are this backend's keyword options (None: none)
     options_section: str | None = None
+    #: the longest routes the swarm reads (the simulator sets its run's largest hop limit);
+    #: a backend may leave out longer ones from ``hop_counts`` (None: report every route)
+    max_hops: int | None = None
 
     def __init__(self, n_uavs: int, channel: ChannelParams, seed: int, stage_period: float = 1.0):
         self.n_uavs = int(n_uavs)
@@ -69,6 +79,12 @@ class NetworkBackend(ABC):
         """One faded RSS draw for every UE-UAV pair, ``[m_ues, n_uavs]`` in dBm, at the current
         stage (the evaluation metric ``avg_ue_rss_faded_dbm``). Its draws come from a stream of
         their own: calling it, or not, never changes what :meth:`step` returns."""
+
+    def ue_best_rss_faded_dbm(self, uav_pos: np.ndarray, ue_pos: np.ndarray) -> np.ndarray:
+        """Every UE's best faded RSS over the UAVs, ``[m_ues]`` dBm, from the same draw (default:
+        the row maxima of :meth:`ue_rss_faded_dbm`; a backend for large swarms overrides it
+        without the ``[m, n]`` table)."""
+        return np.asarray(self.ue_rss_faded_dbm(uav_pos, ue_pos)).max(axis=1)
 
     #: whether the backend carries state messages (:meth:`send`, :meth:`receive`)
     carries_messages: bool = False

@@ -19,6 +19,7 @@ from cocogames.config import ConfigError
 from cocogames.config.streams import BEACON_STREAM, stream
 from cocogames.controllers import Knowledge
 from cocogames.models.dynamics import acceleration_substeps
+from cocogames.models.graph import HopCounts
 from cocogames.world.beliefs import Beacons, Beliefs, Deliveries
 
 __all__ = ["MessageLayer"]
@@ -56,19 +57,17 @@ class MessageLayer:
         slots = max(1, int(round(min(window, self.period) / dt)))
         return self._rng.integers(0, slots, self.n) * dt
 
-    def _send(self, send_time, pos, vel, neighbours, payload) -> None:
-        ptr = np.zeros(self.n + 1, dtype=np.int64)
-        src, idx = np.nonzero(neighbours)
-        np.cumsum(np.bincount(src, minlength=self.n), out=ptr[1:])
-        beacons = Beacons(np.arange(self.n), np.asarray(send_time, float), pos, vel, ptr,
-                          idx.astype(np.int64), payload)
+    def _send(self, send_time, pos, vel, neighbours: HopCounts, payload) -> None:
+        """One round; ``neighbours``: every sender's one-hop entries (its neighbour list)."""
+        beacons = Beacons(np.arange(self.n), np.asarray(send_time, float), pos, vel,
+                          neighbours.indptr, neighbours.indices, payload)
         self.backend.send(beacons, self.hop_limit)
 
     def send_initial(self, pos, vel) -> None:
         """The round before stage 0: the start state, sent at times in ``[-tau, 0)``."""
         tau = self.scenario.stage_period
         times = -tau + self._offsets(tau)
-        self._send(times, pos.copy(), vel.copy(), np.zeros((self.n, self.n), bool), None)
+        self._send(times, pos.copy(), vel.copy(), HopCounts.empty(self.n), None)
 
     def send_stage(self, t: float, net, pos, vel, decision, payload) -> None:
         """Every round whose base time falls in ``[t, t + tau)``: each UAV's state at its send
@@ -83,7 +82,7 @@ class MessageLayer:
             v[:, :2] = np.clip(decision.command, -sc.swarm.v_max, sc.swarm.v_max)
             ps = np.array([pos + v * (s * tau / steps) for s in range(steps)])
             vs = np.array([v] * steps)
-        neighbours = net.hop_counts == 1
+        neighbours = HopCounts.coerce(net.hop_counts).limited(1)
         if self._next_round < t - 1e-9:
             self._next_round = t
         while self._next_round < t + tau - 1e-9:
@@ -113,7 +112,8 @@ class MessageLayer:
                 keep.append((beacons, got.select(~now)))
         self._pending = keep
         self.beliefs.forget(t)
-        return Knowledge(t, self.beliefs, pos.copy(), vel.copy(), net.hop_counts == 1)
+        return Knowledge(t, self.beliefs, pos.copy(), vel.copy(),
+                         HopCounts.coerce(net.hop_counts).limited(1))
 
     # --- metrics ------------------------------------------------------------------------------
 

@@ -8,11 +8,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
 
 from cocogames.models.channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
+from cocogames.models.graph import HopCounts
 
-__all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "best_rss_mean", "network_metrics",
+__all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "best_expected_rss_dbm", "best_rss_mean",
+           "network_metrics",
            "mean_speed", "one_hop_pairs", "links_frame"]
 
 #: the columns of ``metrics.parquet``, in order
@@ -35,9 +38,25 @@ def perfect_information_metrics() -> dict:
 
 def avg_ue_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray,
                    channel: ChannelParams = DEFAULT_CHANNEL) -> float:
-    """Mean over UEs of the best expected RSS over UAVs (dBm); positions ``[n,3]``, ``[m,3]``."""
-    return best_rss_mean(rss_between_dbm(np.asarray(ue_pos)[:, None, :],
-                                         np.asarray(uav_pos)[None, :, :], channel))
+    """Mean over UEs of the best expected RSS over UAVs (dBm); positions ``[n,3]``, ``[m,3]``.
+
+    The best is the nearest UAV's (the expected RSS falls with distance): a k-d tree query,
+    O((m + n) log n), never the ``[m, n]`` table. The RSS is evaluated exactly as the dense
+    table would (:func:`rss_between_dbm`) at the two nearest UAVs, so ties and rounding give
+    the table's maximum bit for bit.
+    """
+    return float(best_expected_rss_dbm(uav_pos, ue_pos, channel).mean())
+
+
+def best_expected_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray,
+                          channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
+    """``[m]``: every UE's best expected RSS over the UAVs (dBm), by nearest-UAV query."""
+    uav = np.asarray(uav_pos, dtype=float)
+    ue = np.asarray(ue_pos, dtype=float)
+    k = min(2, uav.shape[0])
+    _, idx = cKDTree(uav).query(ue, k=k)
+    idx = np.asarray(idx).reshape(ue.shape[0], k)
+    return rss_between_dbm(ue[:, None, :], uav[idx], channel).max(axis=1)
 
 
 def best_rss_mean(rss_ue_uav: np.ndarray) -> float:
@@ -45,29 +64,59 @@ def best_rss_mean(rss_ue_uav: np.ndarray) -> float:
     return float(np.asarray(rss_ue_uav).max(axis=1).mean())
 
 
-def network_metrics(hop_counts: np.ndarray) -> dict:
+#: above this many UAVs ``mean_hop_count`` is estimated from this many sources (see
+#: :func:`network_metrics`)
+HOP_MEAN_EXACT_MAX, HOP_MEAN_SOURCES = 2000, 512
+
+
+def network_metrics(hop_counts) -> dict:
     """Structure of the routing view.
 
     Parameters
     ----------
-    hop_counts : ``[n, n]`` float, ``inf`` = no route
+    hop_counts : HopCounts (or an ``[n, n]`` table, ``inf`` = no route)
 
     Returns
     -------
     dict with ``n_components`` (of the graph "i has a route to j or j to i"),
     ``connected_fraction`` (ordered pairs i != j with a route) and ``mean_hop_count`` (over
     pairs with a route; NaN for one UAV).
+
+    Complete tables (``k_max = inf``, e.g. NS-3's) are read as they are. Tables cut at
+    ``k_max`` hops are shortest-hop tables of their one-hop graph (the analytic backend's):
+    the components come from that graph (``connected_components``), a pair has a route iff it
+    shares a component, and the hop counts of the routes longer than ``k_max`` come from a
+    breadth-first search over that graph, from every UAV up to
+    :data:`HOP_MEAN_EXACT_MAX` UAVs (exact: the same numbers as the complete tables) and from
+    :data:`HOP_MEAN_SOURCES` evenly spaced UAVs above (an estimate of the mean).
     """
-    hops = np.asarray(hop_counts, dtype=float)
-    n = hops.shape[0]
-    off = ~np.eye(n, dtype=bool)
-    reach = np.isfinite(hops) & off
-    n_comp, _ = connected_components(csr_matrix(reach | reach.T), directed=False)
+    hops = HopCounts.coerce(hop_counts)
+    n = hops.n
+    if hops.complete:
+        rows = hops.entry_rows()
+        graph = csr_matrix((np.ones(hops.nnz, np.int8), (rows, hops.indices)), shape=(n, n))
+        n_comp, _ = connected_components(graph, directed=False)
+        reached = hops.nnz
+        total, count = float(hops.hops.sum()), hops.nnz
+    else:
+        graph = hops.one_hop().csr()
+        n_comp, label = connected_components(graph, directed=False)
+        sizes = np.bincount(label, minlength=n_comp).astype(np.int64)
+        reached = int((sizes * (sizes - 1)).sum())
+        sources = (np.arange(n) if n <= HOP_MEAN_EXACT_MAX
+                   else np.unique(np.linspace(0, n - 1, HOP_MEAN_SOURCES).astype(np.int64)))
+        total, count = 0.0, 0
+        block = max(1, (1 << 22) // max(n, 1))
+        for lo in range(0, len(sources), block):
+            d = dijkstra(graph, directed=False, indices=sources[lo:lo + block], unweighted=True)
+            fin = d[np.isfinite(d) & (d > 0)]
+            total += float(fin.sum())
+            count += int(fin.size)
     pairs = max(n * (n - 1), 1)
     return {
         "n_components": int(n_comp),
-        "connected_fraction": float(reach.sum() / pairs) if n > 1 else 1.0,
-        "mean_hop_count": float(hops[reach].mean()) if reach.any() else float("nan"),
+        "connected_fraction": float(reached / pairs) if n > 1 else 1.0,
+        "mean_hop_count": float(total / count) if count else float("nan"),
     }
 
 
@@ -76,11 +125,11 @@ def mean_speed(uav_vel: np.ndarray) -> float:
     return float(np.linalg.norm(np.asarray(uav_vel)[:, :2], axis=1).mean())
 
 
-def one_hop_pairs(hop_counts: np.ndarray) -> np.ndarray:
+def one_hop_pairs(hop_counts) -> np.ndarray:
     """The routing view's links: pairs ``i < j`` where either routing table has the other one
-    hop away, ``[L, 2]`` int32 (the links behind ``connected_fraction`` and the neighbourhoods)."""
-    one = np.asarray(hop_counts, dtype=float) == 1
-    return np.argwhere(np.triu(one | one.T, k=1)).astype(np.int32)
+    hop away, ``[L, 2]`` int32, row-major (the links behind ``connected_fraction`` and the
+    neighbourhoods)."""
+    return HopCounts.coerce(hop_counts).one_hop().pairs().astype(np.int32)
 
 
 def links_frame(t, pairs_per_stage) -> pd.DataFrame:

@@ -18,7 +18,7 @@ from cocogames.config.streams import CONTROLLER_STREAM, stream
 from cocogames.controllers import Controller, Decision, Observation, make_controller
 from cocogames.game.stage import payoff_at_positions
 from cocogames.models.dynamics import integrate_acceleration, integrate_velocity
-from cocogames.models.graph import neighbourhoods
+from cocogames.models.graph import LinkGraph, neighbourhoods
 from cocogames.models.roi import Roi
 from cocogames.network import NetworkBackend, NetworkState, make_backend
 from cocogames.world.swarm import initial_uav_state
@@ -57,13 +57,18 @@ class Simulator:
         self.controller.rng = stream(scenario.seed, CONTROLLER_STREAM)
         self.controller.reset(scenario.swarm.n_uavs, scenario.seed)
         self.rows: list[dict] = []
-        self.traj: list[tuple] = []
+        self.traj = _Trajectory(scenario.swarm.n_uavs, scenario.ues.n_ues, scenario.n_stages)
         self.rois: list[Roi] = []
-        self.links = np.zeros((scenario.swarm.n_uavs,) * 2, dtype=bool)
+        #: the last stage's instantaneous one-hop links (sparse)
+        self.links = LinkGraph(scenario.swarm.n_uavs)
         #: per stage, the routing view's one-hop pairs ``[L, 2]`` (i < j); see ``links.parquet``
         self.routing_links: list[np.ndarray] = []
-        #: the last stage's wall time per part, s: roi, network, controller, metrics
+        #: the last stage's wall time per part, s: roi, network (the backend's step), messages
+        #: (beliefs in, the stage's round out), controller, metrics, recording
         self.timings: dict[str, float] = {}
+        # the routes the run reads: the hop limit of its games and messages (the disk
+        # baseline's 1 hop lies within it)
+        self.backend.max_hops = max(1, int(scenario.game.hop_limit))
         self._observed = None  # (obs, net, roi, roi time, network time) between the halves
         self.messages = (MessageLayer(scenario, self.backend)
                          if scenario.information.mode == "network" else None)
@@ -95,13 +100,14 @@ class Simulator:
         t1 = time.perf_counter()
         net = self.backend.step(self.uav_pos, self.t)
         self.links = net.links
+        t2 = time.perf_counter()
         knowledge = None
         if self.messages is not None:
             knowledge = self.messages.knowledge(self.t, net, self.uav_pos, self.uav_vel)
         obs = Observation(t=self.t, uav_pos=self.uav_pos.copy(), uav_vel=self.uav_vel.copy(),
                           roi=roi, hop_counts=net.hop_counts, tau=sc.stage_period,
                           v_max=sc.swarm.v_max, knowledge=knowledge)
-        self._observed = (obs, net, roi, t1 - t0, time.perf_counter() - t1)
+        self._observed = (obs, net, roi, t1 - t0, t2 - t1, time.perf_counter() - t2)
         return obs
 
     def apply(self, decision: Decision, stage_time: float = float("nan")) -> dict:
@@ -110,23 +116,26 @@ class Simulator:
         (s) is the time the decision took, the ``stage_time_s`` metric. Returns the row."""
         if self._observed is None:
             raise RuntimeError("apply() without observe(): observe the stage first")
-        obs, net, roi, t_roi, t_net = self._observed
+        obs, net, roi, t_roi, t_net, t_msg = self._observed
         self._observed = None
         sc = self.scenario
         t3 = time.perf_counter()
         check_decision(decision, self.controller, self.stage, self.t, sc.swarm.n_uavs)
         row = self._metrics_row(obs, net, decision, stage_time)
-        self.timings = {"roi": t_roi, "network": t_net, "controller": stage_time,
-                        "metrics": time.perf_counter() - t3}
+        t4 = time.perf_counter()
         self.rows.append(row)
         self.rois.append(roi)
         self.routing_links.append(M.one_hop_pairs(net.hop_counts))
-        self._record_trajectory()
+        self.traj.record(self.t, self.uav_pos, self.uav_vel, self.ues.pos, self.ue_vel)
+        t5 = time.perf_counter()
         if self.stage < sc.n_stages - 1:
             if self.messages is not None:  # this stage's round, from the states along it
                 self.messages.send_stage(self.t, net, self.uav_pos, self.uav_vel, decision,
                                          self.controller.beacon_payload())
+            t_msg += time.perf_counter() - t5
             self._advance(decision)
+        self.timings = {"roi": t_roi, "network": t_net, "messages": t_msg,
+                        "controller": stage_time, "metrics": t4 - t3, "recording": t5 - t4}
         self.stage += 1
         self.t = self.stage * sc.stage_period
         return row
@@ -144,14 +153,14 @@ class Simulator:
                 else neighbourhoods(hop_counts, hop_limit))
         payoff = payoff_at_positions(decision.planned_pos, obs.roi, used, sc.game.alpha_a,
                                      sc.game.alpha_b, sc.ues.height, sc.channel)
-        faded = self.backend.ue_rss_faded_dbm(self.uav_pos, self.ues.pos)
+        faded = self.backend.ue_best_rss_faded_dbm(self.uav_pos, self.ues.pos)
         info_metrics = (self.messages.metrics(decision, self.uav_pos, self.t)
                         if self.messages is not None else M.perfect_information_metrics())
         row = {
             **info_metrics,
             "t": float(self.t),
             "avg_ue_rss_dbm": M.avg_ue_rss_dbm(self.uav_pos, self.ues.pos, sc.channel),
-            "avg_ue_rss_faded_dbm": M.best_rss_mean(faded),
+            "avg_ue_rss_faded_dbm": float(np.asarray(faded).mean()),
             "mean_payoff": float(payoff.mean()),
             **M.network_metrics(net.hop_counts),
             "mean_neighbourhood_size": float(np.mean([len(nb) for nb in used])),
@@ -163,13 +172,6 @@ class Simulator:
         row["stage_time_s"] = stage_time
         row["mean_speed"] = M.mean_speed(self.uav_vel)
         return {c: row[c] for c in M.METRIC_COLUMNS}
-
-    def _record_trajectory(self) -> None:
-        t = float(self.t)
-        for i, (p, v) in enumerate(zip(self.uav_pos, self.uav_vel)):
-            self.traj.append((t, "uav", i, p[0], p[1], p[2], v[0], v[1]))
-        for i, (p, v) in enumerate(zip(self.ues.pos, self.ue_vel)):
-            self.traj.append((t, "ue", i, p[0], p[1], p[2], v[0], v[1]))
 
     def _advance(self, decision) -> None:
         sc = self.scenario
@@ -202,9 +204,49 @@ class Simulator:
     def result(self, wall_time_s: float = 0.0) -> SimulationResult:
         metrics = pd.DataFrame(self.rows, columns=list(M.METRIC_COLUMNS))
         metrics["converged"] = metrics["converged"].astype("boolean")
-        traj = pd.DataFrame(self.traj, columns=["t", "kind", "id", "x", "y", "z", "vx", "vy"])
-        return SimulationResult(self.scenario, metrics, traj, self.links.copy(), self.rois,
-                                wall_time_s, links=M.links_frame(metrics["t"], self.routing_links))
+        return SimulationResult(self.scenario, metrics, self.traj.frame(), self.links.toarray(),
+                                self.rois, wall_time_s,
+                                links=M.links_frame(metrics["t"], self.routing_links))
+
+
+#: the columns of the trajectory table, in order
+TRAJECTORY_COLUMNS = ("t", "kind", "id", "x", "y", "z", "vx", "vy")
+
+
+class _Trajectory:
+    """The trajectory table, recorded into preallocated arrays: per stage the UAVs' rows
+    (``kind`` "uav", ids in order) then the UEs'; grows if more stages are recorded."""
+
+    _KINDS = np.array(["uav", "ue"], dtype=object)
+
+    def __init__(self, n_uavs: int, n_ues: int, n_stages: int):
+        self.per_stage = int(n_uavs) + int(n_ues)
+        self.n_uavs = int(n_uavs)
+        self.rows = 0
+        self._values = np.zeros((max(1, n_stages) * self.per_stage, 6))   # x y z vx vy, t
+        self._ids = np.concatenate([np.arange(n_uavs), np.arange(n_ues)]).astype(np.int64)
+        self._kind = np.repeat(np.int8([0, 1]), [n_uavs, n_ues])
+
+    def record(self, t: float, uav_pos, uav_vel, ue_pos, ue_vel) -> None:
+        if self.rows + self.per_stage > len(self._values):
+            self._values = np.concatenate([self._values, np.zeros_like(self._values)])
+        block = self._values[self.rows:self.rows + self.per_stage]
+        u = self.n_uavs
+        block[:u, :3] = uav_pos
+        block[:u, 3:5] = np.asarray(uav_vel)[:, :2]
+        block[u:, :3] = ue_pos
+        block[u:, 3:5] = np.asarray(ue_vel)[:, :2]
+        block[:, 5] = float(t)
+        self.rows += self.per_stage
+
+    def frame(self) -> pd.DataFrame:
+        v = self._values[:self.rows]
+        stages = self.rows // self.per_stage
+        return pd.DataFrame({
+            "t": v[:, 5].copy(), "kind": self._KINDS[np.tile(self._kind, stages)],
+            "id": np.tile(self._ids, stages), "x": v[:, 0].copy(), "y": v[:, 1].copy(),
+            "z": v[:, 2].copy(), "vx": v[:, 3].copy(), "vy": v[:, 4].copy()},
+            columns=list(TRAJECTORY_COLUMNS))
 
 
 def simulate(scenario: Scenario, progress: Callable | None = None,

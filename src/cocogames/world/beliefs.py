@@ -182,7 +182,8 @@ class Beliefs:
              own_links: np.ndarray) -> LocalView:
         """UAV ``i``'s :class:`LocalView` at time ``t`` (fresh beliefs only).
 
-        ``own_links`` ``[n]`` bool: the UAVs i hears directly (its own one-hop neighbours)."""
+        ``own_links``: the UAVs i hears directly (its own one-hop neighbours), as their ids or
+        as an ``[n]`` bool mask."""
         sl = self.records_of(i)
         fresh = t - self.stamp[sl] <= self.max_age + 1e-9
         rec = np.arange(sl.start, sl.stop)[fresh]
@@ -194,7 +195,8 @@ class Beliefs:
         m = len(ids)
         local = {int(g): a for a, g in enumerate(ids)}
         links = np.zeros((m, m), dtype=bool)
-        for b in np.flatnonzero(own_links):
+        own_links = np.asarray(own_links)
+        for b in (np.flatnonzero(own_links) if own_links.dtype == bool else own_links):
             a = local.get(int(b))
             if a is not None:
                 links[0, a] = links[a, 0] = True
