@@ -17,7 +17,7 @@ for seed in range(10):
     def step(pos, t, orig=orig, shares=shares):
         net = orig(pos, t)
         off = ~np.eye(len(pos), dtype=bool)
-        routing = (net.hop_counts <= 3) & off
+        routing = (np.asarray(net.hop_counts) <= 3) & off
         d = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
         disk = (d <= 60.0) & off
         if routing.any():

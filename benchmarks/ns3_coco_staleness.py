@@ -37,8 +37,8 @@ def main() -> None:
     def recording_step(pos, t):
         state = step(pos, t)
         truth = hop_counts_from_links(state.links)
-        records.append((np.mean(state.hop_counts[off] != truth[off]),
-                        np.mean((state.hop_counts[off] <= sc.game.hop_limit) != (truth[off] <= sc.game.hop_limit)),
+        records.append((np.mean(np.asarray(state.hop_counts)[off] != truth[off]),
+                        np.mean((np.asarray(state.hop_counts)[off] <= sc.game.hop_limit) != (truth[off] <= sc.game.hop_limit)),
                         net.last_run_wall_s))
         return state
 

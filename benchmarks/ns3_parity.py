@@ -46,11 +46,11 @@ def static_parity(layouts: int, hop_limit: int = 3) -> list[str]:
                 pos = np.column_stack([rng.uniform(0.0, 120.0, (n, 2)), np.full(n, 20.0)])
                 with Ns3Backend(n, ch, seed=seed, profile=profile) as net:
                     for t in range(11):
-                        ns_hops = net.step(pos, float(t)).hop_counts
+                        ns_hops = np.asarray(net.step(pos, float(t)).hop_counts)
                 if fading:
                     twin = AnalyticBackend(n, ch, seed, link_hold=3 * timers["hello_interval"])
                     for t in range(11):
-                        an_hops = twin.step(pos, float(t)).hop_counts
+                        an_hops = np.asarray(twin.step(pos, float(t)).hop_counts)
                 else:
                     an_hops = hop_counts_from_links(link_graph(pos, None, ch))
                 a, b = ns_hops[off], an_hops[off]

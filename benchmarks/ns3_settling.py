@@ -79,11 +79,11 @@ def one(name: str, seed: int, changes: dict) -> dict:
 
         def shadow_step(pos, t):
             state = step(pos, t)
-            other = twin.step(pos, t).hop_counts
+            other = np.asarray(twin.step(pos, t).hop_counts)
             off = ~np.eye(n, dtype=bool)
-            shadow.append((np.mean(state.hop_counts[off] == other[off]),
-                           np.mean((state.hop_counts[off] <= k) == (other[off] <= k)),
-                           np.mean(np.isfinite(state.hop_counts[off])),
+            shadow.append((np.mean(np.asarray(state.hop_counts)[off] == other[off]),
+                           np.mean((np.asarray(state.hop_counts)[off] <= k) == (other[off] <= k)),
+                           np.mean(np.isfinite(np.asarray(state.hop_counts)[off])),
                            np.mean(np.isfinite(other[off]))))
             return state
 
@@ -93,7 +93,7 @@ def one(name: str, seed: int, changes: dict) -> dict:
     def recording_act(obs):
         decision = act(obs)
         eye = np.eye(n, dtype=bool)
-        route = (obs.hop_counts <= k) & ~eye
+        route = (np.asarray(obs.hop_counts) <= k) & ~eye
         if obs.knowledge is not None:
             fresh = np.zeros((n, n), bool)
             for i in range(n):
@@ -111,7 +111,7 @@ def one(name: str, seed: int, changes: dict) -> dict:
         expected_links = (rss >= ch.sensitivity_dbm) & ~eye
         grey = (np.abs(rss - ch.sensitivity_dbm) <= ch.fading_std_db) & ~eye
         rec.append(dict(t=obs.t, route=route, fresh=fresh, nbhd=nbhd,
-                        one=(obs.hop_counts == 1),
+                        one=(np.asarray(obs.hop_counts) == 1),
                         true_conn=network_metrics(hop_counts_from_links(expected_links))[
                             "connected_fraction"],
                         grey=int(np.triu(grey).sum())))

@@ -9,10 +9,12 @@ small-swarm days (``toarray()``, ``numpy.asarray``) for tests and small runs.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra, reverse_cuthill_mckee
 
-__all__ = ["HopCounts", "LinkGraph", "hop_counts_from_links", "neighbourhoods"]
+__all__ = ["HopCounts", "LinkGraph", "hop_counts_from_links", "hop_distance_sums",
+           "neighbourhoods"]
 
 #: the most entries of one dense block of search results (rows x n) a search works on
 _BLOCK = 1 << 22
@@ -22,14 +24,58 @@ _LOCAL_MIN, _LOCAL_SOURCES = 512, 256
 
 def _ball(graph: csr_matrix, src: np.ndarray, k: int) -> np.ndarray:
     """The nodes within ``k`` hops of any of ``src``, sorted."""
-    ball = frontier = np.unique(src)
+    mark = np.zeros(graph.shape[0], dtype=bool)
+    mark[src] = True
+    frontier = src
     for _ in range(k):
-        nxt = np.unique(graph[frontier].indices)
-        frontier = np.setdiff1d(nxt, ball, assume_unique=True)
-        if not len(frontier):
+        nb = graph[frontier].indices
+        nb = nb[~mark[nb]]
+        if not len(nb):
             break
-        ball = np.union1d(ball, frontier)
-    return ball
+        mark[nb] = True
+        frontier = _sorted_unique(nb)
+    return np.flatnonzero(mark)
+
+
+def _sorted_unique(x: np.ndarray) -> np.ndarray:
+    x = np.sort(x)
+    return x[np.concatenate([[True], x[1:] != x[:-1]])] if len(x) else x
+
+
+@njit(cache=True, nogil=True)
+def _bfs_distance_sums(indptr, indices, sources):  # pragma: no cover - compiled
+    """Sum and count of the hop counts from each source to every node it reaches."""
+    n = indptr.shape[0] - 1
+    dist = np.full(n, -1, np.int64)
+    queue = np.empty(n, np.int64)
+    total = 0
+    count = 0
+    for s in sources:
+        dist[:] = -1
+        dist[s] = 0
+        head, tail = 0, 1
+        queue[0] = s
+        while head < tail:
+            u = queue[head]
+            head += 1
+            du = dist[u] + 1
+            for e in range(indptr[u], indptr[u + 1]):
+                v = indices[e]
+                if dist[v] < 0:
+                    dist[v] = du
+                    total += du
+                    count += 1
+                    queue[tail] = v
+                    tail += 1
+    return total, count
+
+
+def hop_distance_sums(links: LinkGraph, sources: np.ndarray) -> tuple[int, int]:
+    """``(sum, count)`` of the shortest-hop counts from every source to every node it reaches
+    (itself excluded), by breadth-first search: O(len(sources) * (n + L)), no ``n x n``."""
+    g = links.csr()
+    return _bfs_distance_sums(g.indptr.astype(np.int64), g.indices.astype(np.int64),
+                              np.asarray(sources, dtype=np.int64))
 
 
 def _search(graph, src_local, k_max, predecessors, src, ball):
@@ -285,7 +331,10 @@ class HopCounts:
         return out
 
     def __getitem__(self, key):
-        """``h[i]`` (a dense row), ``h[i, j]`` (a number) or ``h[i, ids]`` (an array)."""
+        """``h[i]`` (a dense row), ``h[i, j]`` (a number) or ``h[i, ids]`` (an array); an
+        array key (e.g. a mask) indexes :meth:`toarray` (small n)."""
+        if isinstance(key, np.ndarray) and key.ndim > 0:
+            return self.toarray()[key]
         if isinstance(key, tuple):
             i, j = key
             out = self.lookup(i, j)

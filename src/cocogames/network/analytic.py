@@ -19,13 +19,13 @@ from cocogames.models.channel import (
     rss_between_dbm,
     sample_fading_db,
 )
-from cocogames.models.graph import HopCounts, LinkGraph
+from cocogames.models.graph import HopCounts, LinkGraph, hop_counts_from_links
 from cocogames.world.beliefs import Beacons, Deliveries
 
 from .base import NetworkBackend, NetworkState
 
-__all__ = ["AnalyticBackend", "faded_hop_counts", "link_graph", "sample_links",
-           "best_faded_rss_dbm"]
+__all__ = ["AnalyticBackend", "faded_hop_counts", "hop_counts_from_links", "link_graph",
+           "sample_links", "best_faded_rss_dbm"]
 
 
 def link_graph(uav_pos: np.ndarray, fading_db: np.ndarray | None = None,
@@ -110,8 +110,9 @@ def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.G
     r0 = link_cutoff_m(channel, sigmas)
     first = cKDTree(ue).sparse_distance_matrix(tree, r0 * (1 + 1e-9) + 1e-9,
                                                output_type="ndarray")
-    keys = np.union1d(first["i"].astype(np.int64) * n + first["j"],
-                      np.arange(m, dtype=np.int64) * n + near)
+    keys = first["i"].astype(np.int64) * n + first["j"]
+    alone = np.flatnonzero(np.bincount(first["i"], minlength=m) == 0)
+    keys = np.sort(np.concatenate([keys, alone * n + near[alone]]))
     best = np.full(m, -np.inf)
     fading = rng is not None and channel.fading and channel.fading_var_db2 > 0
 
@@ -120,7 +121,8 @@ def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.G
         rss = rss_between_dbm(ue[u], uav[a], channel)
         if fading:
             rss = rss + sample_fading_db(rng, len(keys), channel)
-        np.maximum.at(best, u, rss)
+        starts = np.flatnonzero(np.concatenate([[True], u[1:] != u[:-1]]))
+        best[u[starts]] = np.maximum(best[u[starts]], np.maximum.reduceat(rss, starts))
 
     draw(keys)
     if fading:
@@ -130,7 +132,8 @@ def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.G
             lists = tree.query_ball_point(ue[more], reach[more] * (1 + 1e-9), return_sorted=True)
             extra = np.concatenate([np.asarray(ls, np.int64) + u * n
                                     for u, ls in zip(more, lists)])
-            extra = extra[~np.isin(extra, keys)]
+            at = np.minimum(np.searchsorted(keys, extra), len(keys) - 1)
+            extra = extra[keys[at] != extra]                     # not drawn in the first round
             if len(extra):
                 draw(np.sort(extra))
     return best

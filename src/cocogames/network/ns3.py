@@ -850,9 +850,9 @@ def staleness(n_uavs: int = 8, stages: int = 60, speed: float = 5.0, box: float 
             out["step_wall_s"][s] = time.perf_counter() - start
             out["ns3_wall_s"][s] = net.last_run_wall_s
             truth = hop_counts_from_links(state.links)
-            out["mismatch"][s] = np.mean(state.hop_counts[off] != truth[off])
+            out["mismatch"][s] = np.mean(np.asarray(state.hop_counts)[off] != truth[off])
             out["wrong_neighbourhood"][s] = np.mean(
-                (state.hop_counts[off] <= hop_limit) != (truth[off] <= hop_limit))
+                (np.asarray(state.hop_counts)[off] <= hop_limit) != (truth[off] <= hop_limit))
             out["truth_change"][s] = np.mean(truth[off] != previous[off])
             previous = truth
     return out

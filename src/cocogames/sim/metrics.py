@@ -8,11 +8,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from cocogames.models.channel import DEFAULT_CHANNEL, ChannelParams, rss_between_dbm
-from cocogames.models.graph import HopCounts
+from cocogames.models.graph import HopCounts, hop_distance_sums
 
 __all__ = ["METRIC_COLUMNS", "avg_ue_rss_dbm", "best_expected_rss_dbm", "best_rss_mean",
            "network_metrics",
@@ -66,7 +66,7 @@ def best_rss_mean(rss_ue_uav: np.ndarray) -> float:
 
 #: above this many UAVs ``mean_hop_count`` is estimated from this many sources (see
 #: :func:`network_metrics`)
-HOP_MEAN_EXACT_MAX, HOP_MEAN_SOURCES = 2000, 512
+HOP_MEAN_EXACT_MAX, HOP_MEAN_SOURCES = 512, 256
 
 
 def network_metrics(hop_counts) -> dict:
@@ -97,21 +97,15 @@ def network_metrics(hop_counts) -> dict:
         graph = csr_matrix((np.ones(hops.nnz, np.int8), (rows, hops.indices)), shape=(n, n))
         n_comp, _ = connected_components(graph, directed=False)
         reached = hops.nnz
-        total, count = float(hops.hops.sum()), hops.nnz
+        total, count = hops.hops.sum(), hops.nnz
     else:
-        graph = hops.one_hop().csr()
+        graph = hops.one_hop().csr()  # what the tables are the shortest-hop tables of
         n_comp, label = connected_components(graph, directed=False)
         sizes = np.bincount(label, minlength=n_comp).astype(np.int64)
         reached = int((sizes * (sizes - 1)).sum())
         sources = (np.arange(n) if n <= HOP_MEAN_EXACT_MAX
                    else np.unique(np.linspace(0, n - 1, HOP_MEAN_SOURCES).astype(np.int64)))
-        total, count = 0.0, 0
-        block = max(1, (1 << 22) // max(n, 1))
-        for lo in range(0, len(sources), block):
-            d = dijkstra(graph, directed=False, indices=sources[lo:lo + block], unweighted=True)
-            fin = d[np.isfinite(d) & (d > 0)]
-            total += float(fin.sum())
-            count += int(fin.size)
+        total, count = hop_distance_sums(hops.one_hop(), sources)
     pairs = max(n * (n - 1), 1)
     return {
         "n_components": int(n_comp),
