@@ -56,8 +56,9 @@ def _candidate_pairs(pos: np.ndarray, radius: float) -> np.ndarray:
     if pos.shape[0] < 2 or radius <= 0:
         return np.zeros((0, 2), np.int64)
     pairs = cKDTree(pos).query_pairs(radius * (1 + 1e-9) + 1e-9, output_type="ndarray")
-    pairs = pairs.astype(np.int64)
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    n = pos.shape[0]
+    keys = np.sort(pairs[:, 0].astype(np.int64) * n + pairs[:, 1])
+    return np.column_stack([keys // n, keys % n])
 
 
 def sample_links(uav_pos: np.ndarray, rng: np.random.Generator | None,
@@ -78,26 +79,34 @@ def sample_links(uav_pos: np.ndarray, rng: np.random.Generator | None,
     i, j = pairs[:, 0], pairs[:, 1]
     rss = rss_between_dbm(pos[i], pos[j], channel)
     if rng is not None and channel.fading and channel.fading_var_db2 > 0:
-        ordered = np.sort(np.concatenate([i * n + j, j * n + i,
-                                          np.arange(n, dtype=np.int64) * (n + 1)]))
-        draws = sample_fading_db(rng, len(ordered), channel)
-        rss = rss + draws[np.searchsorted(ordered, i * n + j)]
+        # row i of the ordered candidates: its partners j < i, itself, its partners j > i
+        lower = np.bincount(j, minlength=n)
+        upper = np.bincount(i, minlength=n)
+        row_start = np.concatenate([[0], np.cumsum(lower + upper + 1)[:-1]])
+        first_upper = np.concatenate([[0], np.cumsum(upper)[:-1]])  # pairs sorted by (i, j)
+        at = row_start[i] + lower[i] + 1 + (np.arange(len(i)) - first_upper[i])
+        draws = sample_fading_db(rng, int(row_start[-1] + lower[-1] + upper[-1] + 1) if n
+                                 else 0, channel)
+        rss = rss + draws[at]
     keep = rss >= channel.sensitivity_dbm
     return LinkGraph(n, i[keep] * n + j[keep])
 
 
 def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.Generator | None,
-                       channel: ChannelParams = DEFAULT_CHANNEL, sigmas: float = 5.0
-                       ) -> np.ndarray:
+                       channel: ChannelParams = DEFAULT_CHANNEL, sigmas: float = 5.0,
+                       first: int = 64, nearest: int = 256) -> np.ndarray:
     """Every UE's best faded RSS over the UAVs, ``[m]`` dBm, from one fading draw per
     candidate (UE, UAV) pair, without the ``[m, n]`` table.
 
-    The candidates come in two rounds, each drawn in row-major (UE, UAV) order: first every
-    UAV within :func:`~cocogames.models.channel.link_cutoff_m` of the UE, and its nearest UAV
-    where none is; then, for a UE whose best so far leaves room, every further UAV whose
-    expected RSS plus ``sigmas`` standard deviations reaches that best (one farther out would
-    need a draw above ``sigmas`` standard deviations to win). When every UAV is within the
-    cutoff of every UE (a small swarm) this is ``(rss + sample_fading_db(rng, (m, n))).max(1)``
+    The candidates come in two rounds, each drawn in row-major (UE, UAV) order: first the
+    UE's ``first`` nearest UAVs within :func:`~cocogames.models.channel.link_cutoff_m` (its
+    nearest one where none is that close); then, for a UE whose best so far leaves room, every
+    further UAV among its ``nearest`` whose expected RSS plus ``sigmas`` standard deviations
+    reaches that best (one farther out would need a draw above ``sigmas`` standard deviations
+    to win; the cap keeps the metric O(m) for a UE far from a large swarm, which has thousands
+    of such UAVs: on the ``scale`` preset's first stage at 10 000 UAVs, 256 against every UAV
+    moves the mean by 0.04 dB). When at most ``first`` UAVs fly, all within the cutoff of
+    every UE (the paper's swarms), this is ``(rss + sample_fading_db(rng, (m, n))).max(1)``
     exactly, draw for draw.
     """
     uav = np.asarray(uav_pos, dtype=float)
@@ -106,13 +115,22 @@ def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.G
     if m == 0:
         return np.zeros(0)
     tree = cKDTree(uav)
-    near_d, near = tree.query(ue, k=1)
     r0 = link_cutoff_m(channel, sigmas)
-    first = cKDTree(ue).sparse_distance_matrix(tree, r0 * (1 + 1e-9) + 1e-9,
-                                               output_type="ndarray")
-    keys = first["i"].astype(np.int64) * n + first["j"]
-    alone = np.flatnonzero(np.bincount(first["i"], minlength=m) == 0)
-    keys = np.sort(np.concatenate([keys, alone * n + near[alone]]))
+
+    def nearest_k(rows, k, radius):
+        """``(keys, farthest)``: the pairs (UE, UAV) of the ``k`` nearest UAVs within
+        ``radius`` of each UE of ``rows`` (the nearest always), and the distance beyond which
+        a UE's UAVs were left out (inf where none were)."""
+        k = min(n, k)
+        dist, idx = tree.query(ue[rows], k=k)
+        dist, idx = np.asarray(dist).reshape(len(rows), k), np.asarray(idx).reshape(len(rows), k)
+        use = dist <= np.asarray(radius, dtype=float).reshape(-1, 1) * (1 + 1e-9)
+        use[:, 0] = True
+        radius = np.broadcast_to(np.asarray(radius, dtype=float), (len(rows),))
+        left = np.where(use[:, -1], np.inf if k == n else dist[:, -1],
+                        np.maximum(radius, dist[:, 0]))
+        return np.sort((rows[:, None] * n + idx)[use].astype(np.int64)), left
+
     best = np.full(m, -np.inf)
     fading = rng is not None and channel.fading and channel.fading_var_db2 > 0
 
@@ -124,18 +142,18 @@ def best_faded_rss_dbm(uav_pos: np.ndarray, ue_pos: np.ndarray, rng: np.random.G
         starts = np.flatnonzero(np.concatenate([[True], u[1:] != u[:-1]]))
         best[u[starts]] = np.maximum(best[u[starts]], np.maximum.reduceat(rss, starts))
 
+    rows = np.arange(m, dtype=np.int64)
+    keys, left = nearest_k(rows, first, np.full(m, r0))
     draw(keys)
     if fading:
         reach = distance_for_rss_m(best - sigmas * channel.fading_std_db, channel)
-        more = np.flatnonzero(reach > np.maximum(r0, near_d) * (1 + 1e-9))
+        more = np.flatnonzero(reach > left * (1 + 1e-9))
         if len(more):
-            lists = tree.query_ball_point(ue[more], reach[more] * (1 + 1e-9), return_sorted=True)
-            extra = np.concatenate([np.asarray(ls, np.int64) + u * n
-                                    for u, ls in zip(more, lists)])
+            extra, _ = nearest_k(more, nearest, reach[more])
             at = np.minimum(np.searchsorted(keys, extra), len(keys) - 1)
             extra = extra[keys[at] != extra]                     # not drawn in the first round
             if len(extra):
-                draw(np.sort(extra))
+                draw(extra)
     return best
 
 
