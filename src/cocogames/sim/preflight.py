@@ -5,7 +5,9 @@ safe for any configuration, including the ones it exists to stop (``n_uavs = 1e9
 ROI grid, a 0.001 m/s² action grid, ``dt = 1e-7``). It models the terms that grow:
 
 - the history kept in memory: one trajectory row per agent per stage and every stage's ROI;
-- the per-stage arrays: the network's ``[n, n]`` matrices, each UAV's ``[A, 3]`` predictions,
+- the per-stage arrays: the network's sparse tables (``n c`` entries, ``c`` the link
+  candidates of a UAV: the start grid's UAVs within the 5-sigma link cutoff), each UAV's
+  ``[A, 3]`` predictions,
   the pairwise RSS tables ``[A, A]`` of every UAV pair within ``k`` hops, one local game's
   ``[P, R, A]`` distances, the ROI's bounding box, the ``adaptive`` baseline's ``[n, m, m]``
   data integrals (``m = basis_per_axis²``);
@@ -30,6 +32,7 @@ import os
 from dataclasses import dataclass
 
 from cocogames.config import ConfigError, Scenario
+from cocogames.models.channel import link_cutoff_m
 
 __all__ = ["Estimate", "estimate", "machine_memory_bytes", "check_fits", "advice", "value_of",
            "format_bytes", "format_seconds"]
@@ -42,8 +45,8 @@ _C_CONTESTED = 4e-10   # per player² x cell x action (contested cells)
 _C_PAIR = 6e-10        # per player² x action² x sweep (pairwise terms of the mean field)
 _C_GAME = 1e-4         # per local game (fixed overhead)
 _EXPECTED = (5.0, 10.0)  # "expected" coverage: coverage and mean-field work multipliers
-_C_NET = 1e-9          # per n³ (shortest hop paths) ...
-_C_NET2 = 2e-7         # ... and per n² (link draws)
+_C_NET = 5e-7          # per UAV x link candidate (draws, routes, messages, network metrics)
+_B_NET = 200.0         # bytes per UAV x link candidate (the network's sparse tables)
 _C_METRIC = 4e-9       # per UAV x neighbour x cell (the payoff metric)
 _C_ROI = 2e-7          # per cell of the ROI's bounding box
 _C_STAGE = 1e-3        # per stage (fixed overhead)
@@ -147,6 +150,13 @@ def _players(sc: Scenario) -> float:
     return float(min(n, 1.0 + math.pi * (reach / sc.swarm.spacing) ** 2))
 
 
+def _link_candidates(sc: Scenario) -> float:
+    """UAVs of the start grid within the 5-sigma link cutoff of one (every UAV for a dense
+    swarm): the network's entries per UAV."""
+    n = float(sc.swarm.n_uavs)
+    return float(min(n, 1.0 + math.pi * (link_cutoff_m(sc.channel) / sc.swarm.spacing) ** 2))
+
+
 def _blame(sc: Scenario, factors) -> str:
     """The key whose factor grew most against the default scenario's."""
     best, worst = "", 0.0
@@ -188,7 +198,8 @@ def estimate(sc: Scenario) -> Estimate:
     t_cov = games * (_C_OWN * P * R_game * A + _C_CONTESTED * P * P * R_game * A) * cov_mult
     t_mf = games * _C_PAIR * P * P * A * A * sweeps * mf_mult
     t_game = t_cov + t_mf + games * _C_GAME
-    t_net = _C_NET * n ** 3 + _C_NET2 * n ** 2
+    cand = _link_candidates(sc)
+    t_net = _C_NET * n * cand
     t_metric = _C_METRIC * n * min(n, P) * R + _C_ROI * box
     t_steps = 0.0
     if sc.controller not in ("adaptive", "lloyd"):
@@ -212,8 +223,8 @@ def estimate(sc: Scenario) -> Estimate:
         detail = (f"{games:.0f} local games of about {P:.0f} UAVs over {R:.3g} cells and "
                   f"{A:.0f} actions")
     elif main == "network":
-        time_key = _blame(sc, [("swarm.n_uavs", n ** 3, d.swarm.n_uavs ** 3), duration_factor,
-                               stage_factor])
+        time_key = _blame(sc, [("swarm.n_uavs", n * cand, d.swarm.n_uavs ** 2),
+                               duration_factor, stage_factor])
         detail = f"routes among {n:.0f} UAVs"
     elif main == "metric":
         time_key = _blame(sc, [("swarm.n_uavs", n * n, 25.0), *roi_factors,
@@ -230,7 +241,7 @@ def estimate(sc: Scenario) -> Estimate:
 
     # --- peak memory
     history = _ROW_BYTES * (n + m) * stages + 24.0 * R * stages + 300.0 * stages
-    network = 40.0 * n * n
+    network = _B_NET * n * cand
     tables = 72.0 * n * A
     pairs = 8.0 * (n * max(P - 1.0, 0.0) / 2.0) * A * A if game else 0.0
     per_game = 16.0 * P * R * A if game else 0.0
@@ -246,7 +257,8 @@ def estimate(sc: Scenario) -> Estimate:
                                  ("ues.n_ues", m, d.ues.n_ues)])
         mdetail = f"{stages} stages of {n + m:.0f} agents kept"
     elif biggest == "network":
-        memory_key, mdetail = "swarm.n_uavs", f"{n:.0f} x {n:.0f} network matrices"
+        memory_key, mdetail = ("swarm.n_uavs",
+                               f"{n:.0f} UAVs x {cand:.0f} link candidates in the network")
     elif biggest in ("tables", "pairs"):
         memory_key = _blame(sc, [("swarm.accel_step", A * A, d_A ** 2),
                                  ("swarm.n_uavs", n * P, d.swarm.n_uavs * d_P), *roi_factors])
