@@ -2,6 +2,12 @@
 
 A link (i, j) exists iff ``psi_R + F >= S`` with one symmetric fading draw per link per stage;
 hop counts are shortest-hop paths over that undirected graph, which is what OLSR converges to.
+
+Nothing is ``n x n``: the pairs that can link at all (within 5 fading standard deviations of
+the sensitivity, :func:`~cocogames.models.channel.link_cutoff_m`) come from a k-d tree, the
+routing view is a :class:`~cocogames.models.graph.HopCounts` up to the run's hop limit, and
+the draws follow the dense ones' order, so a small swarm (every pair within the cutoff) sees
+exactly the links, routes and deliveries of the dense model it replaced.
 """
 
 from __future__ import annotations
