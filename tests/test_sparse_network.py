@@ -105,16 +105,18 @@ def test_bounded_hop_counts_and_predecessors_equal_the_full_search(seed):
 
 def test_local_subgraph_search_equals_the_whole_graph_search(monkeypatch):
     """Oracle: the search over the whole graph (blocks of sources, no subgraphs) on a
-    jittered, shuffled grid of 900 UAVs (the local-subgraph path): same entries and
-    predecessors."""
+    jittered, shuffled grid of 900 UAVs (the local-subgraph path, sources grouped by reverse
+    Cuthill-McKee order or by position tiles): same entries and predecessors."""
     pos = grid_swarm(30)
     links = LinkGraph.from_dense(link_graph(pos, None, ChannelParams(fading=False)) |
                                  (np.random.default_rng(3).random((900, 900)) < 0.0005))
     local = HopCounts.from_links(links, 3, predecessors=True)
+    tiled = HopCounts.from_links(links, 3, predecessors=True, positions=pos)
     monkeypatch.setattr(G, "_LOCAL_MIN", 10 ** 9)
     whole = HopCounts.from_links(links, 3, predecessors=True)
-    assert local == whole and local.nnz > 0
+    assert local == whole and tiled == whole and local.nnz > 0
     np.testing.assert_array_equal(local.pred, whole.pred)
+    np.testing.assert_array_equal(tiled.pred, whole.pred)
 
 
 def test_hop_counts_reading_by_hand():

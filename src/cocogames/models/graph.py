@@ -37,6 +37,17 @@ def _ball(graph: csr_matrix, src: np.ndarray, k: int) -> np.ndarray:
     return np.flatnonzero(mark)
 
 
+def _tile_order(xy: np.ndarray, per_tile: int) -> np.ndarray:
+    """The points in order of square tiles of about ``per_tile`` points (row of tiles by row,
+    serpentine), so that consecutive points lie close together."""
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    area = max(float(np.prod(np.maximum(hi - lo, 1e-9))), 1e-9)
+    side = max(np.sqrt(area * per_tile / len(xy)), 1e-9)
+    tx, ty = ((xy - lo) // side).astype(np.int64).T
+    tx = np.where(ty % 2 == 1, tx.max() - tx, tx)
+    return np.lexsort((tx, ty)).astype(np.int64)
+
+
 def _sorted_unique(x: np.ndarray) -> np.ndarray:
     x = np.sort(x)
     return x[np.concatenate([[True], x[1:] != x[:-1]])] if len(x) else x
@@ -232,7 +243,8 @@ class HopCounts:
         return hop_counts if isinstance(hop_counts, HopCounts) else cls.from_dense(hop_counts)
 
     @classmethod
-    def from_links(cls, links, k_max: float = np.inf, predecessors: bool = False) -> HopCounts:
+    def from_links(cls, links, k_max: float = np.inf, predecessors: bool = False,
+                   positions: np.ndarray | None = None) -> HopCounts:
         """Shortest-hop tables over an undirected graph, routes of at most ``k_max`` hops.
 
         ``links``: a :class:`LinkGraph`, a ``csr_matrix`` adjacency or an ``[n, n]`` bool
@@ -240,6 +252,8 @@ class HopCounts:
         blocks of sources (never an ``n x n`` block at large n). It settles the nodes in the same
         order as the unbounded search up to the first node more than ``k_max - 1`` hops away,
         so every hop count and predecessor it returns is the unbounded search's.
+        ``positions`` (``[n, >=2]``, optional) only groups the sources into compact tiles (the
+        blocks' subgraphs stay small); without them, reverse Cuthill-McKee order groups them.
         """
         if isinstance(links, LinkGraph):
             graph = links.csr()
@@ -254,7 +268,9 @@ class HopCounts:
             # subgraph induced by the nodes within k_max hops of the block: relabelling that
             # keeps the node order keeps every neighbour list's order, so the search settles
             # the same nodes in the same order as on the whole graph
-            order = reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64)
+            order = (_tile_order(np.asarray(positions, dtype=float)[:, :2], _LOCAL_SOURCES)
+                     if positions is not None
+                     else reverse_cuthill_mckee(graph, symmetric_mode=True).astype(np.int64))
             for lo in range(0, n, _LOCAL_SOURCES):
                 src = np.sort(order[lo:lo + _LOCAL_SOURCES])
                 ball = _ball(graph, src, int(k_max))

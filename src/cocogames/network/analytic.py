@@ -227,7 +227,7 @@ class AnalyticBackend(NetworkBackend):
         self._heard, self._heard_t = keys[held], times[held]
         routed = LinkGraph(n, self._heard)
         hops = HopCounts.from_links(routed, np.inf if self.max_hops is None else self.max_hops,
-                                    predecessors=True)
+                                    predecessors=True, positions=pos)
         self._routes, self._pos = hops, pos
         deferred, self._deferred = self._deferred, []
         for beacons, hop_limit in deferred:
