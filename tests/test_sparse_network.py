@@ -297,3 +297,39 @@ def test_trajectory_table_keeps_its_columns_and_types():
             for r in traj.itertuples(index=False)]
     old = pd.DataFrame(rows, columns=traj.columns)  # as the list of tuples was built
     assert old.equals(traj) and list(old.dtypes) == list(traj.dtypes)
+
+
+def test_belief_view_links_equal_the_loop_over_neighbour_lists():
+    """Oracle: the view's links built by the per-record loops they replaced, on random rounds
+    of beacons with random neighbour lists and deliveries."""
+    from cocogames.world.beliefs import Beliefs, Deliveries
+    rng = np.random.default_rng(8)
+    n = 30
+    b = Beliefs(n, max_age=3.0)
+    for r in range(4):
+        lists = [np.sort(rng.choice(n, rng.integers(0, 6), replace=False)) for _ in range(n)]
+        ptr = np.concatenate([[0], np.cumsum([len(x) for x in lists])]).astype(np.int64)
+        beacons = Beacons(np.arange(n), np.full(n, float(r)), rng.normal(size=(n, 3)),
+                          np.zeros((n, 3)), ptr, np.concatenate(lists).astype(np.int64))
+        msg, recv = np.nonzero(rng.random((n, n)) < 0.2)
+        keep = msg != recv
+        b.update(beacons, Deliveries(msg[keep], recv[keep], np.full(keep.sum(), r + 0.01)))
+    for i in range(n):
+        own = rng.random(n) < 0.1
+        own[i] = False
+        view = b.view(i, 4.0, np.zeros(3), np.zeros(3), own)
+        local = {int(g): a for a, g in enumerate(view.ids)}
+        want = np.zeros((len(view.ids),) * 2, dtype=bool)
+        for g in np.flatnonzero(own):
+            if int(g) in local:
+                want[0, local[int(g)]] = want[local[int(g)], 0] = True
+        sl = b.records_of(i)
+        rec = np.arange(sl.start, sl.stop)[4.0 - b.stamp[sl] <= 3.0 + 1e-9]
+        for a, r in enumerate(rec, start=1):
+            for g in b.lists[b.list_id[r]]:
+                c = local.get(int(g))
+                if c is not None and c != a:
+                    want[a, c] = want[c, a] = True
+        np.testing.assert_array_equal(view.links, want)
+        np.testing.assert_array_equal(b.view(i, 4.0, np.zeros(3), np.zeros(3),
+                                             np.flatnonzero(own)).links, want)

@@ -193,18 +193,25 @@ class Beliefs:
         pos = np.vstack([own_pos[None, :], self.pos[rec] + self.vel[rec] * age[1:, None]])
         vel = np.vstack([own_vel[None, :], self.vel[rec]])
         m = len(ids)
-        local = {int(g): a for a, g in enumerate(ids)}
+        order = np.argsort(ids, kind="stable")
+        sorted_ids = ids[order]
+
+        def local(g):  # rows of the global ids g in this view, -1 where absent
+            at = np.minimum(np.searchsorted(sorted_ids, g), m - 1)
+            return np.where(sorted_ids[at] == g, order[at], -1)
+
         links = np.zeros((m, m), dtype=bool)
         own_links = np.asarray(own_links)
-        for b in (np.flatnonzero(own_links) if own_links.dtype == bool else own_links):
-            a = local.get(int(b))
-            if a is not None:
-                links[0, a] = links[a, 0] = True
-        for a, r in enumerate(rec, start=1):
-            for g in self.lists[self.list_id[r]]:
-                b = local.get(int(g))
-                if b is not None and b != a:
-                    links[a, b] = links[b, a] = True
+        own = np.flatnonzero(own_links) if own_links.dtype == bool else own_links
+        b = local(np.asarray(own, dtype=np.int64))
+        b = b[b >= 0]
+        links[0, b] = links[b, 0] = True
+        if len(rec):
+            heard = [self.lists[self.list_id[r]] for r in rec]
+            a = np.repeat(np.arange(1, m), [len(h) for h in heard])
+            b = local(np.concatenate(heard).astype(np.int64)) if len(a) else a
+            keep = (b >= 0) & (b != a)
+            links[a[keep], b[keep]] = links[b[keep], a[keep]] = True
         payload = None
         if self.payload is not None:
             payload = np.vstack([np.full((1, self.payload.shape[1]), np.nan), self.payload[rec]])
