@@ -145,8 +145,12 @@ def _scenario_from_options(config, preset, uavs, ues, duration, seed, hop_limit,
 @click.option("--animate", is_flag=True,
               help="Also write trajectory.mp4 (one frame per stage, 5 stages per second of "
                    "video; trajectory.gif where ffmpeg cannot run).")
+@click.option("--ray", "ray_address", is_flag=False, flag_value="", default=None,
+              metavar="[ADDRESS]",
+              help="Solve each stage's local games on Ray: a running cluster's address, or a "
+                   "local instance if none given (same answers as without).")
 def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, controller,
-        backend, information, out, force, yes, quiet, animate):
+        backend, information, out, force, yes, quiet, animate, ray_address):
     """Fly one scenario and write its results.
 
     With no arguments: the stationary scenario, 5 UAVs, 5 UEs, analytic network, distributed
@@ -157,7 +161,8 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
 
     Writes config.toml, metrics.parquet, trajectory.parquet, links.parquet, summary.json,
     trajectory.png, rss.png, network.png, report.html (open it in a browser) and
-    manifest.json into the output folder, which appears whole when the run is done. Ctrl-C
+    manifest.json into the output folder, which appears whole when the run is done. --ray
+    spreads every stage's local games over Ray workers (pip install 'cocogames[ray]'). Ctrl-C
     stops after the current stage and writes the stages done, marked partial (exit status
     130); a second Ctrl-C stops at once and writes nothing.
     """
@@ -179,17 +184,31 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
                          "(Ctrl-C again stops at once and writes nothing)",
                          "stopping at once; nothing written") as stop:
         sim = Simulator(scenario)  # plug-in names are checked here, before anything is written
-        with output_lock(out):
-            if _holds_files(out) and not force:  # another writer finished meanwhile
-                raise OutputExists(f"output folder {out} already exists", out)
-            result = _run_with_progress(sim, console, quiet, stop)
-            if result is None:
-                click.echo("interrupted before the first stage; nothing written", err=True)
-                raise SystemExit(EXIT_INTERRUPTED)
-            result.write(out, force=force)
-            if animate and not stop.requested:  # issue 14: the video, then the report again
-                from cocogames.apps.media import animate_with_progress
-                animate_with_progress(result, out, console, quiet)
+        executor = None
+        if ray_address is not None:
+            from cocogames.apps.ray_swarm import use_ray
+            if not quiet:
+                console.print("starting a local Ray instance" if not ray_address else
+                              f"connecting to Ray at {escape(ray_address)}", highlight=False)
+            executor = use_ray(sim.controller, ray_address)
+        try:
+            with output_lock(out):
+                if _holds_files(out) and not force:  # another writer finished meanwhile
+                    raise OutputExists(f"output folder {out} already exists", out)
+                result = _run_with_progress(sim, console, quiet, stop)
+                if result is None:
+                    click.echo("interrupted before the first stage; nothing written", err=True)
+                    raise SystemExit(EXIT_INTERRUPTED)
+                if executor is not None:
+                    executor.close()  # the workers are not needed for the files
+                    executor = None
+                _write_with_status(result, out, force, console, quiet)
+                if animate and not stop.requested:  # issue 14: the video, then the report again
+                    from cocogames.apps.media import animate_with_progress
+                    animate_with_progress(result, out, console, quiet)
+        finally:
+            if executor is not None:
+                executor.close()
     if result.partial:
         sc = result.scenario
         click.echo(f"interrupted at t = {result.metrics['t'].iloc[-1]:g} s after "
@@ -202,6 +221,23 @@ def run(config, preset, uavs, ues, duration, seed, hop_limit, coverage, solve, c
         _print_summary(Console(), result, out)
     else:
         click.echo(str(out))
+
+
+#: from this many UAVs, ``coco run`` says which output it is writing (they take seconds)
+SHOW_WRITING_FROM_UAVS = 500
+
+
+def _write_with_status(result, out, force, console, quiet) -> None:
+    """``result.write(out)``; for a large swarm, whose figures and page take a while, under a
+    status line, then how long it took."""
+    if quiet or result.scenario.swarm.n_uavs < SHOW_WRITING_FROM_UAVS:
+        result.write(out, force=force)
+        return
+    import time
+    start = time.perf_counter()
+    with console.status("writing the data, figures and report.html"):
+        result.write(out, force=force)
+    console.print(f"outputs written in {time.perf_counter() - start:.1f} s", highlight=False)
 
 
 def _holds_files(path: Path) -> bool:

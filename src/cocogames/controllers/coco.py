@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -30,6 +29,7 @@ from cocogames.models.dynamics import acceleration_grid
 from cocogames.models.graph import hop_counts_from_links, neighbourhoods
 
 from .base import Controller, Decision, Observation
+from .executor import GameExecutor, ThreadExecutor
 
 __all__ = ["CocoController", "DiskController", "disk_hop_counts"]
 
@@ -56,11 +56,14 @@ class CocoController(Controller):
     solver : StageSolver, optional
         Overrides ``game.solver`` (an instance, e.g. a solver under test).
 
-    ``game.threads`` > 1 (0 = one per core) solves the local games in a thread pool when there
-    are at least :attr:`MIN_GAMES_FOR_THREADS` of them (the compiled kernels release the GIL;
-    the games are independent, so the answers do not depend on it). Measured on the 2-core
-    machine with the other core idle: a 256-UAV stage of the ``scale`` preset takes 0.69 s with
-    2 threads against 1.20 s with 1.
+    The local games are solved through :attr:`executor` (a
+    :class:`~cocogames.controllers.executor.GameExecutor`; ``coco run --ray`` sets one that
+    spreads them over a Ray cluster). The default, a
+    :class:`~cocogames.controllers.executor.ThreadExecutor`: ``game.threads`` > 1 (0 = one per
+    core) solves them in a thread pool when there are at least :attr:`MIN_GAMES_FOR_THREADS` of
+    them (the compiled kernels release the GIL; the games are independent, so the answers do
+    not depend on it). Measured on the 2-core machine with the other core idle: a 256-UAV stage
+    of the ``scale`` preset takes 0.69 s with 2 threads against 1.20 s with 1.
     """
 
     #: below this many local games a stage is too short for a thread pool to pay
@@ -78,6 +81,14 @@ class CocoController(Controller):
         self.ue_height = UeParams().height if ue_height is None else float(ue_height)
         self.solver = solver if solver is not None else make_solver(self.game.solver)
         self.threads = max(1, self.game.threads or os.cpu_count() or 1)
+        #: where the local games are solved (see :mod:`cocogames.controllers.executor`)
+        self.executor: GameExecutor = ThreadExecutor(self.threads, self.MIN_GAMES_FOR_THREADS)
+
+    def __getstate__(self):
+        # a controller sent to a worker (with a stage's shared inputs) solves there in turn
+        state = dict(self.__dict__)
+        state["executor"] = ThreadExecutor(1)
+        return state
 
     @classmethod
     def from_scenario(cls, scenario) -> CocoController:
@@ -146,7 +157,8 @@ class CocoController(Controller):
         n = obs.n_uavs
         t0 = time.perf_counter()
 
-        def solve(i):
+        def solve(shared, i):  # a function of its arguments only: executors may ship it
+            self, obs = shared
             ids, pos, vel, hops = self.local_members(obs, i)
             tables = StageTables.build(pos, vel, obs.roi, hops, self.game,
                                        accelerations=self.accelerations, tau=obs.tau,
@@ -156,12 +168,7 @@ class CocoController(Controller):
                                     self.solver.prepare(tables))
             return ids, res
 
-        threads = self.threads if n >= self.MIN_GAMES_FOR_THREADS else 1
-        if threads > 1:
-            with ThreadPoolExecutor(threads) as pool:
-                solved = list(pool.map(solve, range(n)))
-        else:
-            solved = [solve(i) for i in range(n)]
+        solved = self.executor.map(solve, (self, obs), range(n))
         actions = np.array([res.actions[0] for _, res in solved], dtype=int)
         agree = [res.actions[1:] == actions[ids[1:]] for ids, res in solved]
         agree = np.concatenate(agree) if agree else np.zeros(0, bool)
@@ -196,20 +203,11 @@ class CocoController(Controller):
         prepared = self.solver.prepare(tables)
         t_build = time.perf_counter() - t0
 
-        def solve(members):
-            return self.solver.solve(tables.local_game(members), prepared)
+        def solve(shared, members):  # a function of its arguments only: executors may ship it
+            solver, tables, prepared = shared
+            return solver.solve(tables.local_game(members), prepared)
 
-        threads = self.threads if len(groups) >= self.MIN_GAMES_FOR_THREADS else 1
-        if threads > 1:  # the games are independent
-            with ThreadPoolExecutor(threads) as pool:
-                futures = [pool.submit(solve, g) for g in groups]
-                try:
-                    solved = [f.result() for f in futures]
-                except BaseException:  # an interrupt: drop the games not yet started
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    raise
-        else:
-            solved = map(solve, groups)
+        solved = self.executor.map(solve, (self.solver, tables, prepared), groups)
         actions = np.zeros(n, dtype=int)
         sweeps, converged, residual, gap, t_solve = 0, True, 0.0, 0.0, 0.0
         chosen = []  # (the members' actions in each game) for the decision agreement

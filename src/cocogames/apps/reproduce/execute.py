@@ -39,7 +39,7 @@ from cocogames.io.manifest import check_run
 from cocogames.sim.result import RUN_FILES, write_run
 
 __all__ = ["RunOutcome", "Interrupted", "run_one", "pending_runs", "execute",
-           "ray_pythonpath", "REQUIRED_FILES", "SHARED_PLOTLY", "write_shared_plotly"]
+           "ray_pythonpath", "connect_ray", "REQUIRED_FILES", "SHARED_PLOTLY", "write_shared_plotly"]
 
 #: the files a reproduction's run must hold (and its manifest list) to be reused
 REQUIRED_FILES = tuple(n for n in RUN_FILES if n != "manifest.json")
@@ -264,7 +264,12 @@ def ray_pythonpath() -> str:
     return os.pathsep.join(entries)
 
 
-def _execute_ray(todo, root, address, workers, finished, stop):
+def connect_ray(address, num_cpus: int | None = None):
+    """``(ray, started_here)``: Ray, connected to the cluster at ``address`` (a string), or to
+    a new local instance of ``num_cpus`` CPUs (default: all cores) when ``address`` is True or
+    "" (its workers import from this process's folders, :func:`ray_pythonpath`); an instance
+    already initialised in this process is used as it is. Shut it down (``ray.shutdown()``)
+    when ``started_here``."""
     try:
         import ray
     except ImportError as exc:
@@ -274,9 +279,14 @@ def _execute_ray(todo, root, address, workers, finished, stop):
         if isinstance(address, str) and address:
             ray.init(address=address, log_to_driver=False)  # the cluster's runtime_env
         else:
-            ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False,
+            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False,
                      log_to_driver=False,
                      runtime_env={"env_vars": {"PYTHONPATH": ray_pythonpath()}})
+    return ray, started_here
+
+
+def _execute_ray(todo, root, address, workers, finished, stop):
+    ray, started_here = connect_ray(address, workers)
     out = []
     queue = list(reversed(todo))
     running: list = []
