@@ -48,3 +48,44 @@ def test_run_with_the_scale_preset(tmp_path):
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["scenario"], summary["n_uavs"], summary["n_ues"]) == ("scale", 6, 6)
+
+
+def test_fit_scaling_recovers_a_power_law_over_its_range():
+    """Oracle: t = 2e-3 n^1.1 from n = 1000 on, and a flat start below it that the fit over
+    1000..10 000 must ignore; with fewer than two sizes in range every size is used."""
+    ns = [8, 64, 256, 1000, 4000, 10000]
+    t = [0.5, 0.5, 0.6] + [2e-3 * n ** 1.1 for n in ns[3:]]
+    fit = bench.fit_scaling(ns, t)
+    assert fit["fit_n_uavs"] == [1000, 4000, 10000]
+    assert abs(fit["exponent"] - 1.1) < 1e-9 and abs(fit["prefactor_s"] - 2e-3) < 1e-12
+    assert fit["exponent_all"] < 1.0
+    small = bench.fit_scaling([8, 64], [1e-3 * 8 ** 2, 1e-3 * 64 ** 2])
+    assert small["fit_n_uavs"] == [8, 64] and abs(small["exponent"] - 2.0) < 1e-9
+
+
+def test_parts_absent_from_the_timings_are_not_zero():
+    """Oracle: hand values. A simulator that records roi, network, controller and metrics
+    (no messages, no recording): those four are medians over the repeats, the two others are
+    absent ("–" in the table), and "other" is the total minus the four."""
+    runs = [{"total": 1.0, "roi": 0.1, "network": 0.2, "controller": 0.4, "metrics": 0.2,
+             "n_cells": 9, "coverage": "fixed", "threads": 1, "k": 3, "settle": "braking",
+             "mean_neighbourhood": 2.0}] * 3
+    p = bench._swarm_params(8, runs, None)
+    assert p["parts"] == ["roi", "network", "controller", "metrics"]
+    assert "messages_median_s" not in p and "recording_median_s" not in p
+    assert abs(p["other_median_s"] - 0.1) < 1e-12
+    res = {"cases": [{"group": "swarm", "name": "swarm/fixed/n8", "params": p,
+                      "median_s": 1.0}]}
+    (row,) = bench.format_parts(res)
+    assert row[:3] == ("swarm/fixed/n8", "8", "1000.0")
+    assert row[3:9] == ("100.0", "200.0", "–", "400.0", "200.0", "–")
+    assert row[9:] == ("100.0", "–")
+
+
+def test_an_isolated_swarm_case_reports_its_peak_memory():
+    """Oracle: a fresh process that imported numpy and ran a stage holds more than 50 MB and
+    (on this machine) far less than 4 GB; its timings are those of swarm_stage."""
+    got = bench._swarm_case_isolated(4, "default", 1, 4)
+    assert 50 < got["peak_rss_mb"] < 4096
+    (run,) = got["runs"]
+    assert run["total"] > 0 and {"network", "controller", "metrics"} <= set(run)

@@ -263,3 +263,29 @@ def test_fig3a_shows_coinciding_curves_and_the_trial_count():
     assert labels == ["k = 1", "k = 2", "k = 3 (coincides with k = 2)"]
     assert ax.lines[2].get_linestyle() == "--"
     assert "2 trials" in fig._suptitle.get_text()
+
+
+def test_ten_thousand_uav_page_is_decimated_to_a_sensible_size():
+    """Oracle: the decimation rules. 10 000 UAVs x 21 stages keep every 2nd stage of the
+    playback (ceil(210 000 / MAX_POSITIONS)) and the last; the whole-run paths hold at most
+    MAX_PATH_POINTS points (every 3rd stage and the last: 8 per UAV); the page stays under the
+    5 MB of the 1000-UAV page."""
+    from cocogames.testing import synthetic_run
+    run = synthetic_run(10000, 21)
+    data = rep.playback_data(run)
+    assert data["stride"] == 2 and data["t"][-1] == 20.0 and len(data["t"]) == 11
+    fig = rep.playback_figure(run, data)["figure"]
+    (paths,) = [t for t in fig["data"] if t["name"].startswith("UAV paths")]
+    points = sum(x is not None for x in paths["x"])
+    assert points == 10000 * 8 <= rep.MAX_PATH_POINTS
+    assert paths["name"] == "UAV paths (whole run, every 3rd stage)"
+    page = rep.render_report(run, run.summary())
+    assert len(page.encode()) <= LIMIT
+    assert "shows every 2nd stage" in page
+
+
+@pytest.mark.parametrize("k, word", [(1, "1st"), (2, "2nd"), (3, "3rd"), (4, "4th"),
+                                     (11, "11th"), (12, "12th"), (13, "13th"), (21, "21st"),
+                                     (102, "102nd"), (111, "111th")])
+def test_ordinals(k, word):
+    assert rep._ordinal(k) == word

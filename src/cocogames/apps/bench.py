@@ -15,10 +15,15 @@ caches excluded), reported as median, min and max wall time in seconds:
     "braking" (the default). The reference path is timed too where it is affordable.
 ``swarm``
     One whole-swarm stage of the ``scale`` preset (:func:`cocogames.config.scale_scenario`)
-    for n in {8, 64, 256, 1000}: the whole ``Simulator.step`` at t = 0 (ROI from the UEs,
-    network step, the controller's every local game and action, the stage's metrics and
-    trajectory rows), each repeat on a fresh simulator; the network, controller and metrics
-    parts are recorded too (:func:`swarm_stage`).
+    for n in {8, 64, 256, 1000, 4000, 10 000} (``expected`` coverage up to 1000): the whole
+    ``Simulator.step`` at t = 0 (ROI from the UEs, network step, messages, the controller's
+    every local game and action, the stage's metrics and trajectory rows), each repeat on a
+    fresh simulator, with the simulator's own split of it (:data:`PARTS`, those present in
+    ``Simulator.timings``; "other" is the rest) (:func:`swarm_stage`). In the full suite each
+    case runs in a fresh process, whose peak resident memory is recorded (``peak_rss_mb``:
+    imports, warm-up and the repeats). The stage time's growth exponent is fitted on log-log
+    axes over n = 1000 .. 10 000 where the suite has two such sizes, else over every size
+    (:func:`fit_scaling`).
 ``run``
     The wall time of the default ``coco run`` (``simulate(Scenario())``, 41 stages), with the
     fast and (full suite) the reference solver.
@@ -39,17 +44,29 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["Case", "local_instance", "local_stage_times", "roi_with_cells", "run_bench",
-           "swarm_stage", "plot_scaling",
-           "format_table", "PAPER_STAGE_S", "FULL", "QUICK"]
+           "swarm_stage", "swarm_case", "fit_scaling", "plot_scaling", "format_table",
+           "format_parts", "PAPER_STAGE_S", "FULL", "QUICK", "PARTS", "FIT_RANGE"]
 
 #: the paper's "under 50 ms for most cases" per stage (C++, 3-8 UAVs)
 PAPER_STAGE_S = 0.050
 
-FULL = dict(neighbours=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000), swarm=(8, 64, 256, 1000),
-            swarm_coverage=("default", "expected"), reference_neighbours=(1, 2, 4, 8), run=True,
-            run_reference=True, repeats=7)
+FULL = dict(neighbours=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000),
+            swarm=(8, 64, 256, 1000, 4000, 10000), swarm_coverage=("default", "expected"),
+            swarm_max={"expected": 1000}, isolate=True, reference_neighbours=(1, 2, 4, 8),
+            run=True, run_reference=True, repeats=7)
 QUICK = dict(neighbours=(1, 8), cells=(1000,), swarm=(8, 64), swarm_coverage=("default",),
-             reference_neighbours=(1,), run=True, run_reference=False, repeats=3)
+             swarm_max={}, isolate=False, reference_neighbours=(1,), run=True,
+             run_reference=False, repeats=3)
+
+#: the parts of a stage that ``Simulator.timings`` may split it into, in stage order (a
+#: simulator without some of them records those as absent, not zero)
+PARTS = ("roi", "network", "messages", "controller", "metrics", "recording")
+
+#: the stage time's exponent is fitted over these swarm sizes where the suite has two of them
+FIT_RANGE = (1000, 10000)
+
+#: swarm cases from this size on time at most 3 repeats
+FEW_REPEATS_FROM = 1000
 
 
 @dataclass
@@ -134,6 +151,71 @@ def swarm_stage(n: int, coverage: str = "default") -> dict:
             "mean_neighbourhood": row["mean_neighbourhood_size"]}
 
 
+def swarm_case(n: int, coverage: str, repeats: int, warm_up: int | None = None) -> dict:
+    """``repeats`` runs of :func:`swarm_stage` (after one at ``warm_up`` UAVs, if given, which
+    compiles the kernels) in this process; ``{"runs": [...], "peak_rss_mb": ...}``, the peak
+    resident memory of this process so far (what it means when the process is fresh)."""
+    if warm_up is not None:
+        swarm_stage(warm_up, coverage)
+    runs = [swarm_stage(n, coverage) for _ in range(repeats)]
+    return {"runs": runs, "peak_rss_mb": _peak_rss_mb()}
+
+
+def _peak_rss_mb() -> float | None:
+    try:
+        import resource
+    except ImportError:  # not on this platform
+        return None
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return float(rss) / (1024.0 * 1024.0 if platform.system() == "Darwin" else 1024.0)
+
+
+def _swarm_case_isolated(n: int, coverage: str, repeats: int, warm_up: int) -> dict:
+    """:func:`swarm_case` in a fresh process (spawned: nothing of this one's memory)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(swarm_case, n, coverage, repeats, warm_up).result()
+
+
+def fit_scaling(ns, medians, fit_range=FIT_RANGE) -> dict:
+    """The power law ``t = prefactor * n ** exponent`` fitted (least squares on log-log axes)
+    over the sizes within ``fit_range`` where there are two or more of them, else over all;
+    ``fit_n_uavs`` says which. Also the exponent over all sizes and (three or more) without
+    the smallest."""
+    ns = np.asarray(ns, float)
+    med = np.asarray(medians, float)
+    sel = (ns >= fit_range[0]) & (ns <= fit_range[1])
+    if sel.sum() < 2:
+        sel = np.ones(len(ns), bool)
+    slope, icpt = np.polyfit(np.log(ns[sel]), np.log(med[sel]), 1)
+    fit = {"n_uavs": ns.astype(int).tolist(), "median_s": med.tolist(),
+           "exponent": float(slope), "prefactor_s": float(np.exp(icpt)),
+           "fit_n_uavs": ns[sel].astype(int).tolist(),
+           "exponent_all": float(np.polyfit(np.log(ns), np.log(med), 1)[0])}
+    if len(ns) >= 3:
+        fit["exponent_without_smallest"] = float(np.polyfit(np.log(ns[1:]), np.log(med[1:]),
+                                                            1)[0])
+    return fit
+
+
+def _swarm_params(n: int, runs: list, peak_rss_mb) -> dict:
+    """A swarm case's parameters: the instance, the median of each part present in every
+    repeat (``<part>_median_s``, :data:`PARTS`), the rest (``other_median_s``), peak memory."""
+    first = runs[0]
+    params = dict(n_uavs=n, n_cells=first["n_cells"], coverage=first["coverage"],
+                  threads=first["threads"], k=first["k"], settle=first["settle"],
+                  mean_neighbourhood=float(np.mean([x["mean_neighbourhood"] for x in runs])))
+    present = [p for p in PARTS if all(p in x for x in runs)]
+    for p in present:
+        params[f"{p}_median_s"] = float(np.median([x[p] for x in runs]))
+    params["parts"] = present
+    params["other_median_s"] = float(np.median([x["total"] - sum(x[p] for p in present)
+                                                for x in runs]))
+    params["peak_rss_mb"] = peak_rss_mb
+    return params
+
+
 def _default_run(solver: str) -> float:
     from cocogames.config import Scenario
     from cocogames.sim.simulator import simulate
@@ -190,22 +272,21 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
                           list(t.sum(axis=1))))
     swarm_series = []
     for coverage in cfg["swarm_coverage"]:
-        if not cfg["swarm"]:
-            break
-        swarm_stage(min(cfg["swarm"]), coverage)  # warm-up (compilation)
+        sizes = [n for n in cfg["swarm"] if n <= cfg.get("swarm_max", {}).get(coverage, n)]
+        if not sizes:
+            continue
+        warm = min(sizes)
+        if not cfg.get("isolate"):
+            swarm_stage(warm, coverage)  # warm-up (compilation)
         series = []
-        for n in cfg["swarm"]:
-            n_rep = reps if n < 1000 else min(reps, 3)
-            runs = [swarm_stage(n, coverage) for _ in range(n_rep)]
-            params = dict(n_uavs=n, n_cells=runs[0]["n_cells"], coverage=runs[0]["coverage"],
-                          threads=runs[0]["threads"],
-                          k=runs[0]["k"], settle=runs[0]["settle"],
-                          mean_neighbourhood=float(np.mean([x["mean_neighbourhood"]
-                                                           for x in runs])),
-                          network_median_s=float(np.median([x["network"] for x in runs])),
-                          controller_median_s=float(np.median([x["controller"] for x in runs])),
-                          metrics_median_s=float(np.median([x["metrics"] for x in runs])))
-            case = Case("swarm", f"swarm/{runs[0]['coverage']}/n{n}", params,
+        for n in sizes:
+            n_rep = reps if n < FEW_REPEATS_FROM else min(reps, 3)
+            got = (_swarm_case_isolated(n, coverage, n_rep, warm) if cfg.get("isolate")
+                   else swarm_case(n, coverage, n_rep))
+            runs = got["runs"]
+            case = Case("swarm", f"swarm/{runs[0]['coverage']}/n{n}",
+                        _swarm_params(n, runs, got["peak_rss_mb"] if cfg.get("isolate")
+                                      else None),
                         [x["total"] for x in runs])
             series.append(case)
             done(case)
@@ -222,15 +303,8 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
     for series in swarm_series:
         if len(series) < 2:
             continue
-        ns = np.array([c.params["n_uavs"] for c in series], float)
-        med = np.array([c.median_s for c in series])
-        slope, icpt = np.polyfit(np.log(ns), np.log(med), 1)
-        fit = {"n_uavs": ns.astype(int).tolist(), "median_s": med.tolist(),
-               "exponent": float(slope), "prefactor_s": float(np.exp(icpt))}
-        if len(ns) >= 3:
-            s2, _ = np.polyfit(np.log(ns[1:]), np.log(med[1:]), 1)
-            fit["exponent_without_smallest"] = float(s2)
-        scaling[series[0].params["coverage"]] = fit
+        scaling[series[0].params["coverage"]] = fit_scaling(
+            [c.params["n_uavs"] for c in series], [c.median_s for c in series])
     return {
         "quick": bool(quick),
         "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -252,6 +326,35 @@ def format_table(result: dict) -> list[tuple[str, str, str, str, str]]:
     return rows
 
 
+def format_parts(result: dict) -> list[tuple[str, ...]]:
+    """Rows ``(case, n, total, one column per part of PARTS, other, peak memory)`` of the
+    swarm cases, in ms (and MB); "–" where a part was not recorded."""
+    rows = []
+    for c in result["cases"]:
+        if c["group"] != "swarm":
+            continue
+        p = c["params"]
+        parts = [f"{1e3 * p[f'{k}_median_s']:.1f}" if f"{k}_median_s" in p else "–"
+                 for k in PARTS]
+        other = p.get("other_median_s")
+        rss = p.get("peak_rss_mb")
+        rows.append((c["name"], str(p["n_uavs"]), f"{1e3 * c['median_s']:.1f}", *parts,
+                     "–" if other is None else f"{1e3 * other:.1f}",
+                     "–" if rss is None else f"{rss:.0f}"))
+    return rows
+
+
+def describe_fit(cov: str, sc: dict) -> str:
+    """One line: the fitted exponent and the sizes it was fitted over."""
+    over = sc.get("fit_n_uavs", sc["n_uavs"])
+    rng = (f"n = {over[0]} .. {over[-1]}" if len(over) > 2 else
+           f"n = {', '.join(map(str, over))}")
+    extra = (f" (over every size, n = {sc['n_uavs'][0]} .. {sc['n_uavs'][-1]}: "
+             f"n^{sc['exponent_all']:.2f})" if "exponent_all" in sc and over != sc["n_uavs"]
+             else "")
+    return f"whole-swarm stage time ({cov} coverage) ∝ n^{sc['exponent']:.2f} over {rng}{extra}"
+
+
 def write_json(result: dict, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -259,8 +362,16 @@ def write_json(result: dict, path) -> Path:
     return path
 
 
+#: issue 12's targets for the whole stage (default coverage): (n, seconds)
+TARGETS = ((1000, 1.0), (10000, 12.0))
+
+
 def plot_scaling(result, path) -> Path:
-    """Whole-swarm stage time vs n, log-log, with the fitted power law (``docs/scaling.png``).
+    """Whole-swarm stage time vs n, log-log (``docs/scaling.png``): each coverage mode's
+    medians (min–max bars) with its fitted power law over the fit's sizes, the parts of the
+    first series (:data:`PARTS`, those recorded), the n¹ reference line through the first
+    fitted size, the 1 s real-time line (one stage per second, the paper's 1 Hz) and the
+    issue's targets.
 
     ``result`` is one result of :func:`run_bench` or a list of them (e.g. one per coverage
     mode), each drawn as its own series."""
@@ -268,8 +379,10 @@ def plot_scaling(result, path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     results = result if isinstance(result, (list, tuple)) else [result]
-    fig, ax = plt.subplots(figsize=(6.8, 4.8))
+    fig, ax = plt.subplots(figsize=(7.2, 5.2))
     k = 0
+    part_style = {"roi": "C7", "network": "C4", "messages": "C5", "controller": "C1",
+                  "metrics": "C8", "recording": "C9", "other": "0.6"}
     for res in results:
         modes = sorted({c["params"]["coverage"] for c in res["cases"] if c["group"] == "swarm"})
         if not modes:
@@ -281,35 +394,43 @@ def plot_scaling(result, path) -> Path:
             med = np.array([c["median_s"] for c in sw])
             lo = np.array([c["min_s"] for c in sw])
             hi = np.array([c["max_s"] for c in sw])
-            col = f"C{2 * k}"
+            col = f"C{2 * k}" if k else "C0"
             sc = (res.get("scaling") or {}).get(cov, {})
-            fit = f"; fit ∝ n^{sc['exponent']:.2f}" if "exponent" in sc else ""
+            over = sc.get("fit_n_uavs", sc.get("n_uavs", []))
+            fit = (f"; fit ∝ n^{sc['exponent']:.2f} over n = {over[0]}..{over[-1]}"
+                   if "exponent" in sc else "")
             ax.errorbar(n, med, yerr=[med - lo, hi - med], fmt="o-", color=col, capsize=3,
-                        label=f"whole stage, {cov} coverage (median, min–max{fit})")
+                        lw=1.8, label=f"whole stage, {cov} coverage (median, min–max{fit})")
             if "exponent" in sc:
-                grid = np.geomspace(n.min(), n.max(), 50)
-                ax.plot(grid, sc["prefactor_s"] * grid ** sc["exponent"], color=col, lw=0.8,
-                        alpha=0.6)
+                grid = np.geomspace(min(over), max(over), 50)
+                ax.plot(grid, sc["prefactor_s"] * grid ** sc["exponent"], color=col, lw=3,
+                        alpha=0.25)
             if k == 0:
-                net = np.array([c["params"].get("network_median_s", np.nan) for c in sw])
-                ax.plot(n, net, "^:", color="C4", ms=4,
-                        label="of which network (links, hop counts)")
-                ax.plot(n, med[0] * n / n[0], color="0.5", lw=0.8, ls="-.",
-                        label="slope 1 (linear)")
-                ax.plot(n, med[0] * (n / n[0]) ** 2, color="0.5", lw=0.8, ls=(0, (1, 3)),
-                        label="slope 2 (quadratic)")
+                for part in [*PARTS, "other"]:
+                    key = f"{part}_median_s"
+                    y = np.array([c["params"].get(key, np.nan) for c in sw], float)
+                    if np.isfinite(y).any() and np.nanmax(y) > 0:
+                        ax.plot(n, np.where(y > 0, y, np.nan), ".:", color=part_style[part],
+                                ms=4, lw=0.9, label=f"of which {part}")
+                i0 = int(np.searchsorted(n, min(over))) if over else 0
+                ax.plot(n, med[i0] * n / n[i0], color="0.35", lw=0.9, ls="-.",
+                        label=f"n¹ reference (linear, through n = {int(n[i0])})")
+                ax.plot(n, med[i0] * (n / n[i0]) ** 2, color="0.5", lw=0.8, ls=(0, (1, 3)),
+                        label="n² reference (quadratic)")
             k += 1
-    ax.axhline(1.0, color="C3", lw=0.8, ls="--", label="1 s stage period")
+    ax.axhline(1.0, color="C3", lw=1.0, ls="--", label="1 s: real time (one stage per second)")
     ax.axhline(PAPER_STAGE_S, color="0.3", lw=0.8, ls=":", label="paper: 50 ms per stage")
+    tn, ts = zip(*TARGETS)
+    ax.plot(tn, ts, "x", color="C3", ms=9, mew=2, label="targets (issue 12)")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("swarm size n (UAVs); scale preset, ROI ≈ 25 cells (2500 m²) per UAV")
-    ax.set_ylabel("wall time of one stage (s)")
+    ax.set_ylabel("wall time of one whole stage (s)")
     p0 = [c for c in results[0]["cases"] if c["group"] == "swarm"][0]["params"]
     ax.set_title(f"CoCo stage time vs swarm size (distributed, k = {p0.get('k', 3)}, "
                  f"fast solver, {p0.get('threads', 1)} thread(s))", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=6.5, loc="upper left", ncol=2)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -348,7 +469,8 @@ def markdown_summary(result: dict) -> str:
             p = c["params"]
             lines.append(f"| n = {p['n_uavs']} | {p.get('coverage', '')} | {p['n_cells']} "
                          f"| {p['mean_neighbourhood']:.1f} "
-                         f"| {1e3 * p['network_median_s']:.1f} | {1e3 * p['games_median_s']:.0f} "
+                         f"| {1e3 * p['network_median_s']:.1f} "
+                         f"| {1e3 * p['controller_median_s']:.0f} "
                          f"| {ms(c['name'])} |")
     runs = [c for c in result["cases"] if c["group"] == "run"]
     if runs:
@@ -356,9 +478,12 @@ def markdown_summary(result: dict) -> str:
         for c in runs:
             lines.append(f"| solver = {c['params']['solver']} | {c['median_s']:.2f} "
                          f"({c['min_s']:.2f}–{c['max_s']:.2f}) |")
+    swarm = [c for c in result["cases"] if c["group"] == "swarm"]
+    if swarm:
+        lines += ["", "| whole-swarm stage | total (ms) | " + " | ".join(PARTS)
+                  + " | other | peak memory (MB) |", "|---" * (len(PARTS) + 4) + "|"]
+        for row in format_parts(result):
+            lines.append("| " + " | ".join((row[0],) + row[2:]) + " |")
     for cov, sc in (result.get("scaling") or {}).items():
-        lines += ["", f"Fitted exponent of the whole-swarm stage time ({cov} coverage) over n = "
-                  f"{', '.join(map(str, sc['n_uavs']))}: **{sc['exponent']:.2f}**"
-                  + (f" ({sc['exponent_without_smallest']:.2f} without n = {sc['n_uavs'][0]})"
-                     if "exponent_without_smallest" in sc else "") + "."]
+        lines += ["", describe_fit(cov, sc) + "."]
     return "\n".join(lines)

@@ -385,25 +385,40 @@ def report(run_dir, animate, quiet):
 
 @main.command(context_settings=CONTEXT, short_help="Time the stage game and a default run.")
 @click.option("--quick", is_flag=True, help="A small subset that runs in under a minute.")
+@click.option("--full", is_flag=True, help="Every case (the default): swarms up to 10 000 UAVs.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the results (median, min, max of every case) to this JSON file.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Draw stage time vs swarm size (log-log) into this PNG (or .pdf, .svg).")
 @click.option("--repeats", type=click.IntRange(min=1),
               help="Timed repeats per case, after one warm-up.  [default: 7, quick 3]")
-def bench(quick, json_path, plot_path, repeats):
+def bench(quick, full, json_path, plot_path, repeats):
     """Time the stage game: one UAV's local stage, whole-swarm stages, the default run.
 
     Prints a table of median, min and max wall times (ms) and the ratio to the paper's 50 ms
-    per stage. Timings depend on the machine and its load; nothing passes or fails on them.
-    The --json and --plot paths are checked before anything is timed.
+    per stage, where each whole-swarm stage's time goes (roi, network, messages, controller,
+    metrics, recording as the simulator records them; with the full suite the peak memory of
+    a fresh process per case), and the stage time's growth exponent (log-log fit over n =
+    1000..10 000 in the full suite, over every size in --quick). The full suite's swarms go
+    up to 10 000 UAVs. Timings depend on the machine and its load; nothing passes or fails on
+    them. The --json and --plot paths are checked before anything is timed.
     """
     from rich.console import Console
     from rich.table import Table
 
-    from cocogames.apps.bench import format_table, plot_scaling, run_bench, write_json
+    from cocogames.apps.bench import (
+        PARTS,
+        describe_fit,
+        format_parts,
+        format_table,
+        plot_scaling,
+        run_bench,
+        write_json,
+    )
     from cocogames.io.files import check_output_file
 
+    if quick and full:
+        raise click.UsageError("--quick and --full exclude each other")
     if json_path is not None:
         check_output_file(json_path, (".json",), "--json file")
     if plot_path is not None:
@@ -420,9 +435,17 @@ def bench(quick, json_path, plot_path, repeats):
         table.add_row(*map(escape, row))
     console = Console(width=max(Console().width, 100))
     console.print(table)
+    parts = format_parts(result)
+    if parts:
+        split = Table(title="where a whole-swarm stage goes (median, ms; – = not recorded)",
+                      header_style="bold")
+        for col in ("case", "n", "total", *PARTS, "other", "peak MB"):
+            split.add_column(col, justify="left" if col == "case" else "right", no_wrap=True)
+        for row in parts:
+            split.add_row(*map(escape, row))
+        console.print(split)
     for cov, sc in result["scaling"].items():
-        console.print(f"whole-swarm stage time ({escape(cov)} coverage) ∝ "
-                      f"n^{sc['exponent']:.2f} over n = {', '.join(map(str, sc['n_uavs']))}")
+        console.print(escape(describe_fit(cov, sc)))
     if json_path is not None:
         write_json(result, json_path)
         console.print(f"Results in [bold]{escape(json_path)}[/bold]")

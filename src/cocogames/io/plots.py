@@ -5,11 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["plot_trajectory", "plot_rss", "plot_network", "draw_roi_ellipse", "controller_label",
-           "routing_links_at"]
+           "routing_links_at", "coverage_map", "plot_coverage", "SCALE_VIEW_FROM"]
 
 UAV_COLOR = "tab:red"
 UE_COLOR = "tab:blue"
 ROI_COLOR = "tab:green"
+
+#: from this many UAVs, trajectory.png is the scale view (:func:`plot_coverage`): a coverage
+#: heat map under rasterised paths and links, no ids, a legend of a few entries
+SCALE_VIEW_FROM = 200
 
 
 def _figure(figsize=(6.4, 5.2)):
@@ -53,11 +57,95 @@ def routing_links_at(result, t: float):
     return np.argwhere(np.triu(result.final_links, k=1)), False
 
 
+def coverage_map(uav_pos, roi, ue_height: float, channel):
+    """The best expected RSS (dBm) over the UAVs at each of ``roi``'s cells, ``[R]``, for a
+    UE at ``ue_height`` m: the expected RSS falls with distance alone, so it is the nearest
+    UAV's (a k-d tree query per cell; no ``[n, R]`` table)."""
+    from scipy.spatial import cKDTree
+
+    from cocogames.models.channel import expected_rss_dbm
+    pos = np.asarray(uav_pos, dtype=float)
+    cells = np.column_stack([roi.cells, np.full(len(roi.cells), float(ue_height))])
+    dist, _ = cKDTree(pos).query(cells, k=1)
+    return expected_rss_dbm(dist, channel)
+
+
+def _uav_paths(traj):
+    """``(ids, times, xy [n, S, 2])`` of the UAVs' recorded positions."""
+    uav = traj[traj["kind"] == "uav"].sort_values(["id", "t"])
+    ids = np.unique(uav["id"].to_numpy())
+    times = np.unique(uav["t"].to_numpy())
+    return ids, times, uav[["x", "y"]].to_numpy(float).reshape(len(ids), len(times), 2)
+
+
+def plot_coverage(result, ax=None, legend: bool = True):
+    """The scale view of a run (what trajectory.png draws from :data:`SCALE_VIEW_FROM` UAVs):
+    a heat map of the best expected RSS over the final ROI at the final UAV positions
+    (:func:`coverage_map`), the UAV paths and the final routing links as thin rasterised
+    line collections, the final UAV and UE positions as small dots, the ROI ellipse; no
+    per-UAV labels. Returns the figure."""
+    from matplotlib.collections import LineCollection
+    if ax is None:
+        fig, ax = _figure(figsize=(7.4, 6.0))
+    else:
+        fig = ax.figure
+    sc = result.scenario
+    traj = result.trajectory
+    ids, times, paths = _uav_paths(traj)
+    t_end = times[-1]
+    last = traj[(traj["kind"] == "uav") & (traj["t"] == t_end)].sort_values("id")
+    pos = last[["x", "y", "z"]].to_numpy(float)
+    roi = result.rois[-1]
+    rss = coverage_map(pos, roi, sc.ues.height, sc.channel)
+    h = roi.cell_size
+    ij = np.rint((roi.cells - roi.cells.min(axis=0)) / h).astype(int)
+    img = np.full((ij[:, 1].max() + 1, ij[:, 0].max() + 1), np.nan)
+    img[ij[:, 1], ij[:, 0]] = rss
+    x0, y0 = roi.cells.min(axis=0) - h / 2
+    im = ax.imshow(img, origin="lower", cmap="viridis", interpolation="nearest",
+                   extent=(x0, x0 + img.shape[1] * h, y0, y0 + img.shape[0] * h), zorder=0)
+    fig.colorbar(im, ax=ax, shrink=0.8,
+                 label="best expected UE RSS over the final ROI at the end (dBm)")
+    many = len(ids) > 2000
+    ax.add_collection(LineCollection(paths, colors=UAV_COLOR, linewidths=0.4 if many else 0.7,
+                                     alpha=0.35, rasterized=True, zorder=2,
+                                     label="UAV paths"))
+    pairs, routing = routing_links_at(result, t_end)
+    if len(pairs):
+        xy = pos[:, :2]
+        ax.add_collection(LineCollection(xy[pairs], colors="0.85", linewidths=0.3,
+                                         alpha=0.6, rasterized=True, zorder=3,
+                                         label=(f"routing links at t = {t_end:g} s" if routing
+                                                else "instantaneous links at the end")))
+    ue = traj[(traj["kind"] == "ue") & (traj["t"] == t_end)]
+    dot = 0.6 if many else 3.0
+    ax.scatter(ue["x"], ue["y"], s=dot, color=UE_COLOR, marker=".", lw=0, rasterized=True,
+               zorder=4, label="UE (final)")
+    ax.scatter(pos[:, 0], pos[:, 1], s=dot * 2, color=UAV_COLOR, marker="^", lw=0,
+               rasterized=True, zorder=5, label="UAV (final)")
+    draw_roi_ellipse(ax, roi, zorder=6, label="ROI at the end (95% ellipse)")
+    if len(result.rois) > 1 and not np.allclose(result.rois[0].mean, roi.mean):
+        draw_roi_ellipse(ax, result.rois[0], ls="--", lw=1.0, alpha=0.6, zorder=6,
+                         label="ROI at t = 0")
+    ax.autoscale_view()
+    ax.set_title(f"{controller_label(sc)} · {sc.preset} · {sc.swarm.n_uavs} UAVs · "
+                 f"seed {sc.seed} · coverage at t = {t_end:g} s", fontsize=10)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="box")
+    if legend:
+        ax.legend(loc="upper right", fontsize=7, markerscale=4, framealpha=0.85)
+    return fig
+
+
 def plot_trajectory(result, ax=None, ids: bool | None = None, legend: bool = True):
     """UAV and UE trajectories, the ROI ellipse, and the final communication topology of the
     routing view the metrics use (the counterpart of the paper's Fig. 4). ``ids``: label the
     UAVs with their ids (default: up to 60 UAVs); ``legend``: draw the legend on ``ax``.
+    From :data:`SCALE_VIEW_FROM` UAVs it draws the scale view instead (:func:`plot_coverage`).
     Returns the figure."""
+    if result.scenario.swarm.n_uavs >= SCALE_VIEW_FROM and not ids:
+        return plot_coverage(result, ax=ax, legend=legend)
     if ax is None:
         fig, ax = _figure()
     else:

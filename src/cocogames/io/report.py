@@ -15,8 +15,10 @@ gzip-compressed and base64-encoded, and unpacked by the browser
 (``DecompressionStream``, in every current browser), which keeps the default run's page near
 2 MB. A reproduction's runs share one plotly.js instead (``plotly_js`` a relative URL).
 Positions are stored to 1 cm and velocities to 1 cm/s. For large runs the playback keeps at
-most :data:`MAX_POSITIONS` UAV positions (every m-th stage, the last one always) and
-:data:`MAX_LINKS` links; the page says when it has done so.
+most :data:`MAX_POSITIONS` UAV positions (every m-th stage, the last one always),
+:data:`MAX_LINKS` links and :data:`MAX_PATH_POINTS` points of whole-run paths; the page says
+when it has done so. A 10 000-UAV run of the ``scale`` preset's 20 s makes a page of about
+4.5 MB.
 """
 
 from __future__ import annotations
@@ -54,6 +56,9 @@ LABEL_IDS_UP_TO = 60
 #: the trail of each UAV holds at most this many points over the swarm (its window shrinks
 #: with the swarm size, at least 2 stages)
 TRAIL_POINTS = 20_000
+#: the whole-run UAV paths (drawn when the trails are shorter than the run) hold at most this
+#: many points over the swarm: beyond, every m-th stage (the first and last always)
+MAX_PATH_POINTS = 100_000
 
 #: the time-series panels: title, axis label, ``(column, name, scale)`` lines, log axis.
 #: Panels whose columns are absent (or all NaN) are left out, so the page works for any
@@ -198,6 +203,20 @@ def _frame_stride(n_stages: int, n_uavs: int, links: pd.DataFrame | None) -> int
     return stride
 
 
+def _ordinal(k: int) -> str:
+    """``2nd``, ``3rd``, ``5th``, ``11th``, ``21st``."""
+    suffix = "th" if 10 <= k % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
+
+
+def _decimated(n_stages: int, stride: int) -> list[int]:
+    """Every ``stride``-th stage index of ``n_stages``, the last one included."""
+    shown = list(range(0, n_stages, stride))
+    if shown[-1] != n_stages - 1:
+        shown.append(n_stages - 1)
+    return shown
+
+
 def playback_data(run) -> dict:
     """The playback's compact numbers: per shown stage the UAV and UE positions and velocities
     (cm, cm/s), the ROI ellipse, the routing links as flat index pairs, and the metrics the
@@ -206,9 +225,7 @@ def playback_data(run) -> dict:
     times, uav = _agent_array(run.trajectory, "uav", ("x", "y", "vx", "vy"))
     _, ue = _agent_array(run.trajectory, "ue", ("x", "y"))
     stride = _frame_stride(len(times), sc.swarm.n_uavs, run.links)
-    shown = list(range(0, len(times), stride))
-    if shown[-1] != len(times) - 1:
-        shown.append(len(times) - 1)
+    shown = _decimated(len(times), stride)
     t_shown = times[shown]
     moving_ues = bool(np.ptp(ue, axis=0).max() > 1e-9) if len(times) > 1 else False
     ue_shown = ue[shown] if moving_ues else ue[shown[:1]]
@@ -314,8 +331,11 @@ def playback_figure(run, data: dict) -> dict:
     skip = {"hoverinfo": "skip"}
     traces = []
     if data["trail"] < len(data["t"]):
-        px, py = _paths(uav)
-        traces.append(_scatter("UAV paths (whole run)", px, py, "lines", opacity=0.18,
+        every = max(1, math.ceil(uav.shape[0] * uav.shape[1] / MAX_PATH_POINTS))
+        px, py = _paths(uav[_decimated(len(uav), every)])
+        name = ("UAV paths (whole run)" if every == 1 else
+                f"UAV paths (whole run, every {_ordinal(every)} stage)")
+        traces.append(_scatter(name, px, py, "lines", opacity=0.18,
                                line=dict(color=UAV_COLOR, width=1), **skip))
     traces.append(_scatter("UAV start", np.round(uav[0, :, 0], 2).tolist(),
                            np.round(uav[0, :, 1], 2).tolist(), "markers",
@@ -548,7 +568,7 @@ def render_report(run, summary: dict, plotly_js: str | None = None,
         f"</tr>" for k, label, shown, unit, scale in summary_rows(summary))
     notes = []
     if data["stride"] > 1:
-        notes.append(f"This run is large: the playback shows every {data['stride']}th stage "
+        notes.append(f"This run is large: the playback shows every {_ordinal(data['stride'])} stage "
                      f"({len(data['t'])} of {data['n_stages']}, the last one included).")
     if not data["has_links"]:
         notes.append("This run folder has no links.parquet (written by an older version): "
