@@ -89,3 +89,19 @@ def test_an_isolated_swarm_case_reports_its_peak_memory():
     assert 50 < got["peak_rss_mb"] < 4096
     (run,) = got["runs"]
     assert run["total"] > 0 and {"network", "controller", "metrics"} <= set(run)
+
+
+def test_quick_and_full_exclude_each_other():
+    """Oracle: the CLI's rule; one line naming both options, exit status 2, nothing timed."""
+    res = CliRunner().invoke(main, ["bench", "--quick", "--full"])
+    assert res.exit_code == 2
+    assert "--quick and --full exclude each other" in res.output
+    assert len(res.output.strip().splitlines()) == 1
+
+
+def test_full_suite_reaches_ten_thousand_uavs():
+    """Oracle: issue 12's list of whole-stage sizes; --quick keeps the three smallest and
+    the expected-coverage series stops at 1000."""
+    assert bench.FULL["swarm"] == (8, 64, 256, 1000, 4000, 10000)
+    assert bench.QUICK["swarm"] == (8, 64, 256)
+    assert bench.FULL["swarm_max"] == {"expected": 1000}

@@ -54,7 +54,7 @@ FULL = dict(neighbours=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000),
             swarm=(8, 64, 256, 1000, 4000, 10000), swarm_coverage=("default", "expected"),
             swarm_max={"expected": 1000}, isolate=True, reference_neighbours=(1, 2, 4, 8),
             run=True, run_reference=True, repeats=7)
-QUICK = dict(neighbours=(1, 8), cells=(1000,), swarm=(8, 64), swarm_coverage=("default",),
+QUICK = dict(neighbours=(1, 8), cells=(1000,), swarm=(8, 64, 256), swarm_coverage=("default",),
              swarm_max={}, isolate=False, reference_neighbours=(1,), run=True,
              run_reference=False, repeats=3)
 
@@ -379,10 +379,10 @@ def plot_scaling(result, path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     results = result if isinstance(result, (list, tuple)) else [result]
-    fig, ax = plt.subplots(figsize=(7.2, 5.2))
+    fig, ax = plt.subplots(figsize=(7.2, 7.0))
     k = 0
     part_style = {"roi": "C7", "network": "C4", "messages": "C5", "controller": "C1",
-                  "metrics": "C8", "recording": "C9", "other": "0.6"}
+                  "metrics": "C8", "recording": "C9", "other": "C6"}
     for res in results:
         modes = sorted({c["params"]["coverage"] for c in res["cases"] if c["group"] == "swarm"})
         if not modes:
@@ -430,7 +430,8 @@ def plot_scaling(result, path) -> Path:
     ax.set_title(f"CoCo stage time vs swarm size (distributed, k = {p0.get('k', 3)}, "
                  f"fast solver, {p0.get('threads', 1)} thread(s))", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6.5, loc="upper left", ncol=2)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
+              frameon=False)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

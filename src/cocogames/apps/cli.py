@@ -437,12 +437,18 @@ def bench(quick, full, json_path, plot_path, repeats):
     console.print(table)
     parts = format_parts(result)
     if parts:
+        from rich import box
+        short = {"network": "net", "messages": "msgs", "controller": "ctrl", "recording": "rec"}
         split = Table(title="where a whole-swarm stage goes (median, ms; – = not recorded)",
-                      header_style="bold")
-        for col in ("case", "n", "total", *PARTS, "other", "peak MB"):
-            split.add_column(col, justify="left" if col == "case" else "right", no_wrap=True)
+                      caption="net: network, msgs: messages, ctrl: controller, rec: recording; "
+                      "peak MB: peak memory of a fresh process per case (full suite)",
+                      header_style="bold", box=box.SIMPLE_HEAD, pad_edge=False)
+        for col in ("coverage", "n", "total", *(short.get(p, p) for p in PARTS), "other",
+                    "peak MB"):
+            split.add_column(col, justify="left" if col == "coverage" else "right",
+                             no_wrap=True)
         for row in parts:
-            split.add_row(*map(escape, row))
+            split.add_row(*map(escape, (row[0].split("/")[1],) + row[1:]))
         console.print(split)
     for cov, sc in result["scaling"].items():
         console.print(escape(describe_fit(cov, sc)))

@@ -85,10 +85,6 @@ def plot_coverage(result, ax=None, legend: bool = True):
     line collections, the final UAV and UE positions as small dots, the ROI ellipse; no
     per-UAV labels. Returns the figure."""
     from matplotlib.collections import LineCollection
-    if ax is None:
-        fig, ax = _figure(figsize=(7.4, 6.0))
-    else:
-        fig = ax.figure
     sc = result.scenario
     traj = result.trajectory
     ids, times, paths = _uav_paths(traj)
@@ -96,6 +92,15 @@ def plot_coverage(result, ax=None, legend: bool = True):
     last = traj[(traj["kind"] == "uav") & (traj["t"] == t_end)].sort_values("id")
     pos = last[["x", "y", "z"]].to_numpy(float)
     roi = result.rois[-1]
+    ue = traj[(traj["kind"] == "ue") & (traj["t"] == t_end)]
+    if ax is None:  # the axes' shape follows the drawing's, the legend goes below it
+        ue_xy = ue[["x", "y"]].to_numpy(float)
+        lo = np.min([paths.min(axis=(0, 1)), roi.cells.min(axis=0), ue_xy.min(axis=0)], axis=0)
+        hi = np.max([paths.max(axis=(0, 1)), roi.cells.max(axis=0), ue_xy.max(axis=0)], axis=0)
+        ratio = float(np.clip((hi[1] - lo[1]) / max(hi[0] - lo[0], 1.0), 0.3, 1.5))
+        fig, ax = _figure(figsize=(7.4, 1.9 + 5.6 * ratio))
+    else:
+        fig = ax.figure
     rss = coverage_map(pos, roi, sc.ues.height, sc.channel)
     h = roi.cell_size
     ij = np.rint((roi.cells - roi.cells.min(axis=0)) / h).astype(int)
@@ -104,8 +109,8 @@ def plot_coverage(result, ax=None, legend: bool = True):
     x0, y0 = roi.cells.min(axis=0) - h / 2
     im = ax.imshow(img, origin="lower", cmap="viridis", interpolation="nearest",
                    extent=(x0, x0 + img.shape[1] * h, y0, y0 + img.shape[0] * h), zorder=0)
-    fig.colorbar(im, ax=ax, shrink=0.8,
-                 label="best expected UE RSS over the final ROI at the end (dBm)")
+    cax = ax.inset_axes((1.02, 0.0, 0.025, 1.0))  # as tall as the map, whatever its shape
+    fig.colorbar(im, cax=cax, label="best expected UE RSS (dBm)")
     many = len(ids) > 2000
     ax.add_collection(LineCollection(paths, colors=UAV_COLOR, linewidths=0.4 if many else 0.7,
                                      alpha=0.35, rasterized=True, zorder=2,
@@ -113,11 +118,10 @@ def plot_coverage(result, ax=None, legend: bool = True):
     pairs, routing = routing_links_at(result, t_end)
     if len(pairs):
         xy = pos[:, :2]
-        ax.add_collection(LineCollection(xy[pairs], colors="0.85", linewidths=0.3,
-                                         alpha=0.6, rasterized=True, zorder=3,
+        ax.add_collection(LineCollection(xy[pairs], colors="#202020", linewidths=0.3,
+                                         alpha=0.45, rasterized=True, zorder=3,
                                          label=(f"routing links at t = {t_end:g} s" if routing
                                                 else "instantaneous links at the end")))
-    ue = traj[(traj["kind"] == "ue") & (traj["t"] == t_end)]
     dot = 0.6 if many else 3.0
     ax.scatter(ue["x"], ue["y"], s=dot, color=UE_COLOR, marker=".", lw=0, rasterized=True,
                zorder=4, label="UE (final)")
@@ -134,7 +138,8 @@ def plot_coverage(result, ax=None, legend: bool = True):
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal", adjustable="box")
     if legend:
-        ax.legend(loc="upper right", fontsize=7, markerscale=4, framealpha=0.85)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=7,
+                  markerscale=3, frameon=False)
     return fig
 
 
