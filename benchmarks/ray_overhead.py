@@ -4,7 +4,8 @@ pool) and on a local Ray instance, on the ``scale`` preset.
     PYTHONPATH=src python benchmarks/ray_overhead.py [--uavs 256 1000] [--stages 3] [--cpus 2]
 
 For each n: the whole ``Simulator.step`` and its controller part per stage (median over the
-stages after the first, which both runs warm up before), both ways, and their difference (the
+stages after the first; the two runs' stages interleaved, so that both see the same load),
+both ways, and their difference (the
 overhead of shipping the stage: the pickled shared inputs, the chunks and the answers), with
 the pickled size of a stage's shared inputs. Both runs fly the same scenario; their
 trajectories are compared bit for bit.
@@ -63,11 +64,14 @@ def main():
         for n in args.uavs:
             sc = scale_scenario(n, duration=float(args.stages + 1))
             local = Simulator(sc)
-            loc = stages(local, args.stages + 1)[1:]
             remote = Simulator(sc)
             ex.warm_up(remote.controller)
             remote.controller.executor = ex
-            ray_t = stages(remote, args.stages + 1)[1:]
+            loc, ray_t = [], []
+            for _ in range(args.stages + 1):  # interleaved, so that both see the same load
+                loc.append(stages(local, 1)[0])
+                ray_t.append(stages(remote, 1)[0])
+            loc, ray_t = np.array(loc)[1:], np.array(ray_t)[1:]
             same = local.traj == remote.traj
             size = shared_size(local)
             lm, rm = np.median(loc, axis=0), np.median(ray_t, axis=0)

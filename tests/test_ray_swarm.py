@@ -133,3 +133,15 @@ def test_a_controller_pickles_without_its_executor():
     assert isinstance(back.executor, ThreadExecutor) and back.executor.threads == 1
     assert back.game == sim.controller.game
     np.testing.assert_array_equal(back.accelerations, sim.controller.accelerations)
+
+
+def test_coco_run_ray_with_a_controller_without_games_is_one_line(tmp_path):
+    """Oracle: the CLI's refusal rule: exit status 1, one line naming the controller, no
+    traceback, nothing written."""
+    out = tmp_path / "o"
+    res = CliRunner().invoke(main, ["run", "--controller", "lloyd", "--duration", "1", "--ray",
+                                    "--out", str(out), "-q"])
+    assert res.exit_code == 1
+    assert "the lloyd controller solves no local games" in res.output
+    assert "Traceback" not in res.output and len(res.output.strip().splitlines()) == 1
+    assert not out.exists()
