@@ -3,12 +3,11 @@ pool) and on a local Ray instance, on the ``scale`` preset.
 
     PYTHONPATH=src python benchmarks/ray_overhead.py [--uavs 256 1000] [--stages 3] [--cpus 2]
 
-For each n: the whole ``Simulator.step`` and its controller part per stage (median over the
-stages after the first; the two runs' stages interleaved, so that both see the same load),
-both ways, and their difference (the
-overhead of shipping the stage: the pickled shared inputs, the chunks and the answers), with
-the pickled size of a stage's shared inputs. Both runs fly the same scenario; their
-trajectories are compared bit for bit.
+For each n: the whole ``Simulator.step`` and its controller part per stage, with the default
+thread pool, with one thread and on Ray (medians over the stages after the first; the three
+runs' stages interleaved, so that all see the same load), and the difference between Ray's
+controller time and the pool's, with the pickled size of a stage's shared inputs. The runs
+fly the same scenario; the pool's and Ray's trajectories are compared bit for bit.
 """
 
 from __future__ import annotations
@@ -58,24 +57,28 @@ def main():
 
     ex = RayExecutor(None, num_cpus=args.cpus)
     try:
-        print("| n | local stage (s) | local controller (s) | Ray stage (s) | Ray controller (s) "
-              "| overhead per stage (s) | shared inputs (MB) |")
-        print("|---|---|---|---|---|---|---|")
+        print("| n | local stage (s) | local controller (s) | controller, 1 thread (s) "
+              "| Ray stage (s) | Ray controller (s) | Ray - local controller (s) "
+              "| shared inputs (MB) |")
+        print("|---|---|---|---|---|---|---|---|")
         for n in args.uavs:
             sc = scale_scenario(n, duration=float(args.stages + 1))
             local = Simulator(sc)
+            one = Simulator(sc.replace(game__threads=1))
             remote = Simulator(sc)
             ex.warm_up(remote.controller)
             remote.controller.executor = ex
-            loc, ray_t = [], []
-            for _ in range(args.stages + 1):  # interleaved, so that both see the same load
+            loc, one_t, ray_t = [], [], []
+            for _ in range(args.stages + 1):  # interleaved, so that all see the same load
                 loc.append(stages(local, 1)[0])
+                one_t.append(stages(one, 1)[0])
                 ray_t.append(stages(remote, 1)[0])
             loc, ray_t = np.array(loc)[1:], np.array(ray_t)[1:]
+            one_c = float(np.median(np.array(one_t)[1:, 1]))
             same = local.traj == remote.traj
             size = shared_size(local)
             lm, rm = np.median(loc, axis=0), np.median(ray_t, axis=0)
-            print(f"| {n} | {lm[0]:.2f} | {lm[1]:.2f} | {rm[0]:.2f} | {rm[1]:.2f} "
+            print(f"| {n} | {lm[0]:.2f} | {lm[1]:.2f} | {one_c:.2f} | {rm[0]:.2f} | {rm[1]:.2f} "
                   f"| {rm[1] - lm[1]:+.2f} | {size / 1e6:.1f} |"
                   + ("" if same else " (trajectories differ!)"), flush=True)
     finally:

@@ -23,8 +23,9 @@ from .reproduce.execute import connect_ray
 
 __all__ = ["RayExecutor", "use_ray"]
 
-#: the chunks per worker CPU of a stage (a few, so that a slow worker does not hold the stage)
-CHUNKS_PER_CPU = 2
+#: the chunks per worker CPU of a stage: enough that the last chunks balance the workers (a
+#: worker unpickles the stage once, however many chunks it runs, so a chunk costs little)
+CHUNKS_PER_CPU = 8
 
 # per worker process: the stage whose shared inputs it holds, and the plug-ins it restored
 _held: dict = {"key": None, "value": None, "plugins": None}
