@@ -16,10 +16,12 @@ caches excluded), reported as median, min and max wall time in seconds:
 ``swarm``
     One whole-swarm stage of the ``scale`` preset (:func:`cocogames.config.scale_scenario`)
     for n in {8, 64, 256, 1000, 4000, 10 000} (``expected`` coverage up to 1000): the whole
-    ``Simulator.step`` at t = 0 (ROI from the UEs, network step, messages, the controller's
-    every local game and action, the stage's metrics and trajectory rows), each repeat on a
-    fresh simulator, with the simulator's own split of it (:data:`PARTS`, those present in
-    ``Simulator.timings``; "other" is the rest) (:func:`swarm_stage`). In the full suite each
+    ``Simulator.step`` (ROI from the UEs, network step, messages, the controller's every
+    local game and action, the stage's metrics and trajectory rows) of the stages after the
+    first of one run (stage 0, from the start grid, has the smallest neighbourhoods and any
+    compilation; its time is kept as ``first_stage_s``), with the simulator's own split of it
+    (:data:`PARTS`, those present in ``Simulator.timings``; "other" is the rest)
+    (:func:`swarm_case`, :func:`swarm_stage` times stage 0 of a fresh one). In the full suite each
     case runs in a fresh process, whose peak resident memory is recorded (``peak_rss_mb``:
     imports, warm-up and the repeats). The stage time's growth exponent is fitted on log-log
     axes over n = 1000 .. 10 000 where the suite has two such sizes, else over every size
@@ -135,12 +137,21 @@ def swarm_stage(n: int, coverage: str = "default") -> dict:
     """One whole :meth:`Simulator.step` at t = 0 of the ``scale`` preset with ``n`` UAVs, on a
     fresh simulator: what a user waits for per stage (ROI, network, controller, metrics,
     recording), with the simulator's own split of it."""
+    return _timed_step(_swarm_simulator(n, coverage))
+
+
+def _swarm_simulator(n: int, coverage: str = "default"):
     from cocogames.config import scale_scenario
     from cocogames.sim import Simulator
     sc = scale_scenario(n)
     if coverage != "default":
         sc = sc.replace(game__coverage=coverage)
-    sim = Simulator(sc)
+    return Simulator(sc)
+
+
+def _timed_step(sim) -> dict:
+    """One :meth:`Simulator.step` of ``sim``, timed, with the simulator's split of it."""
+    sc = sim.scenario
     t0 = time.perf_counter()
     row = sim.step()
     total = time.perf_counter() - t0
@@ -152,13 +163,17 @@ def swarm_stage(n: int, coverage: str = "default") -> dict:
 
 
 def swarm_case(n: int, coverage: str, repeats: int, warm_up: int | None = None) -> dict:
-    """``repeats`` runs of :func:`swarm_stage` (after one at ``warm_up`` UAVs, if given, which
-    compiles the kernels) in this process; ``{"runs": [...], "peak_rss_mb": ...}``, the peak
-    resident memory of this process so far (what it means when the process is fresh)."""
+    """Stages 1 .. ``repeats`` of one run of the ``scale`` preset with ``n`` UAVs, each timed
+    as :func:`swarm_stage` times its stage (after stage 0 of a run at ``warm_up`` UAVs, if
+    given, which compiles the kernels), in this process; ``{"runs": [...], "first_stage_s":
+    ..., "peak_rss_mb": ...}``: the stage-0 time of the same run, and the peak resident memory
+    of this process so far (what it means when the process is fresh)."""
     if warm_up is not None:
         swarm_stage(warm_up, coverage)
-    runs = [swarm_stage(n, coverage) for _ in range(repeats)]
-    return {"runs": runs, "peak_rss_mb": _peak_rss_mb()}
+    sim = _swarm_simulator(n, coverage)
+    first = _timed_step(sim)["total"]
+    runs = [_timed_step(sim) for _ in range(repeats)]
+    return {"runs": runs, "first_stage_s": first, "peak_rss_mb": _peak_rss_mb()}
 
 
 def _peak_rss_mb() -> float | None:
@@ -288,6 +303,7 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
                         _swarm_params(n, runs, got["peak_rss_mb"] if cfg.get("isolate")
                                       else None),
                         [x["total"] for x in runs])
+            case.params["first_stage_s"] = got.get("first_stage_s")
             series.append(case)
             done(case)
         swarm_series.append(series)
