@@ -264,3 +264,42 @@ def test_thread_pool_gives_the_same_run():
     one = simulate(sc.replace(game__threads=1))
     two = simulate(sc.replace(game__threads=2))
     pd.testing.assert_frame_equal(one.trajectory, two.trajectory)
+
+
+@pytest.mark.parametrize("coverage", ["expected", "fixed"])
+@pytest.mark.parametrize("horizon", ["none", 60.0, 25.0])
+def test_fast_matches_reference_with_a_coverage_horizon(coverage, horizon):
+    """Oracle: the reference path with the same horizon, mean_field(StageGame.build(...,
+    horizon=...)), whose coverage sums over each player's cells within the horizon; marginals
+    to 1e-9, same actions. The finite horizons drop cells (checked), so the fast path's crop
+    to the box of the members' horizon discs and its per-cell horizon test are exercised."""
+    dropped = 0
+    for seed in range(12):
+        pos, vel, roi, hop_counts = random_instance(seed)
+        game = StageGame.build(pos, vel, roi, hop_counts, coverage, settle="braking",
+                               horizon=horizon)
+        ref = mean_field(game, rest_tolerance=0.0)
+        params = GameParams(coverage=coverage, settle="braking", rest_tolerance_db=0.0,
+                            horizon=horizon)
+        fast = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), params)
+        assert_same(ref, fast)
+        if game.in_horizon is not None:
+            dropped += int((~game.in_horizon).sum())
+    assert (dropped > 0) == (horizon != "none")
+
+
+def test_a_horizon_that_drops_no_cell_gives_the_same_floats_as_none():
+    """Oracle: the run without a horizon. A horizon beyond every cell changes nothing, bit for
+    bit: marginals, actions and diagnostics of both solvers."""
+    for seed in range(6):
+        pos, vel, roi, hop_counts = random_instance(seed)
+        for coverage in ("expected", "fixed"):
+            far, none = (GameParams(coverage=coverage, horizon=h) for h in (1e5, "none"))
+            a = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), far)
+            b = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), none)
+            np.testing.assert_array_equal(a.marginals, b.marginals)
+            np.testing.assert_array_equal(a.actions, b.actions)
+            assert (a.residual, a.best_response_gap) == (b.residual, b.best_response_gap)
+            ra, rb = (mean_field(StageGame.build(pos, vel, roi, hop_counts, coverage,
+                                                 horizon=h)) for h in (1e5, "none"))
+            np.testing.assert_array_equal(ra.marginals, rb.marginals)

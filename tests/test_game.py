@@ -205,3 +205,70 @@ def test_stage_game_with_no_options_is_the_scenario_default_game(small_roi):
     np.testing.assert_array_equal(ref.marginals, via_solver.marginals)
     np.testing.assert_array_equal(ref.actions, via_solver.actions)
     assert (ref.sweeps, ref.converged) == (via_solver.sweeps, via_solver.converged)
+
+
+def test_auto_horizon_is_where_rss_plus_three_sigma_meets_the_sensitivity():
+    """Oracle: hand value, d = d0 10^((T0 - L0 + 3 sigma - S) / (10 n)) = 189.28 m with the SPEC
+    channel; "none" is infinite, a number is itself; bad values are refused in one line."""
+    from cocogames.config import ChannelParams, ConfigError
+    assert GameParams().horizon == "auto"
+    d = 10 ** ((16.0206 - 46.6777 + 3 * np.sqrt(32.0) + 82.0) / 30.0)
+    assert GameParams().horizon_m() == pytest.approx(d, rel=1e-12)
+    assert d == pytest.approx(189.28, abs=0.01)
+    ch = ChannelParams(fading_var_db2=0.0)
+    assert GameParams().horizon_m(ch) == pytest.approx(10 ** ((16.0206 - 46.6777 + 82) / 30))
+    assert GameParams(horizon="none").horizon_m() == np.inf
+    assert GameParams(horizon=250).horizon_m() == 250.0
+    for bad in ("far", -5.0, 0, True):
+        with pytest.raises(ConfigError, match=r"^game\.horizon: ") as err:
+            GameParams(horizon=bad)
+        assert "\n" not in str(err.value)
+
+
+def test_horizon_mask_is_the_cells_near_some_candidate(small_roi):
+    """Oracle: brute force over every cell and every feasible or coasting candidate; the
+    reference's coverage under a horizon is the sum over those cells only."""
+    pos, vel = _random_state(4, 3)
+    vel[0] = [6.0, 0.0, 0.0]  # over the limit: some actions infeasible
+    h = 30.0
+    game = StageGame.build(pos, vel, small_roi, np.ones((3, 3)) - np.eye(3), "fixed",
+                           accelerations=COARSE, horizon=h)
+    cells = small_roi.cells_3d(1.5)
+    for i in range(3):
+        use = game.feasible[i].copy()
+        use[game.coast_action] = True
+        d = np.linalg.norm(game.eval_positions[i][use][:, None] - cells[None], axis=-1)
+        np.testing.assert_array_equal(game.in_horizon[i], (d <= h).any(axis=0))
+        m = game.in_horizon[i]
+        nb = game.neighbours[i]
+        best = np.maximum(game.fields[i][:, m], game.fields[nb, game.coast_action][:, m].max(0))
+        np.testing.assert_allclose(game.fixed_coverage(i), best @ small_roi.weights[m],
+                                   rtol=0, atol=1e-12)
+    assert not game.in_horizon.all()
+
+
+def test_payoff_at_positions_under_a_horizon_is_the_brute_force_sum():
+    """Oracle: brute force, M_i = alpha_a sum over the cells within h of some member of
+    {i} ∪ N_i of the members' best RSS, plus alpha_b times the pairwise RSS; with no cell
+    beyond reach the same floats as without a horizon."""
+    from cocogames.game.stage import payoff_at_positions
+    rng = np.random.default_rng(1)
+    for _ in range(15):
+        n = int(rng.integers(1, 10))
+        pos = np.column_stack([rng.normal(0, 120, (n, 2)), np.full(n, 20.0)])
+        roi = Roi.from_ue_positions(rng.normal(0, 1, (6, 2)) * [150, 80])
+        nbs = [np.flatnonzero((rng.random(n) < 0.4) & (np.arange(n) != i)) for i in range(n)]
+        h = float(rng.choice([30.0, 80.0, 189.0]))
+        cells = roi.cells_3d(1.5)
+        f = rss_between_dbm(pos[:, None], cells[None])
+        d = np.linalg.norm(pos[:, None] - cells[None], axis=-1)
+        want = []
+        for i in range(n):
+            g = np.concatenate([[i], nbs[i]]).astype(int)
+            m = d[g].min(axis=0) <= h
+            want.append(f[g][:, m].max(axis=0) @ roi.weights[m]
+                        + 0.001 * rss_between_dbm(pos[i], pos[nbs[i]]).sum())
+        got = payoff_at_positions(pos, roi, nbs, horizon=h)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(payoff_at_positions(pos, roi, nbs, horizon=1e5),
+                                      payoff_at_positions(pos, roi, nbs))

@@ -46,8 +46,10 @@ def test_network_information_is_the_default_and_reports_its_metrics():
 
 def test_a_deaf_channel_delivers_nothing_and_every_game_is_a_single_player():
     """Oracle: hand value: with the sensitivity at +100 dBm no message arrives (delivery 0), so
-    no UAV has a neighbour, and every UAV still acts (it moves)."""
-    sc = Scenario(duration=4.0, channel=ChannelParams(sensitivity_dbm=100.0))
+    no UAV has a neighbour, and every UAV still acts (it moves). The coverage horizon is off:
+    its "auto" distance follows the sensitivity (d0 here, where no UE hears any UAV)."""
+    sc = Scenario(duration=4.0, channel=ChannelParams(sensitivity_dbm=100.0)).replace(
+        game__horizon="none")
     res = simulate(sc)
     m = res.metrics
     assert (m["mean_neighbourhood_size"] == 0).all()

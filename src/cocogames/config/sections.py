@@ -9,18 +9,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from .schema import ConfigError, check, check_fields, suggest
 
 __all__ = [
     "COVERAGE_MODES", "SOLVE_MODES", "SETTLE_MODES", "AVOIDANCE", "NS3_MOTIONS", "NS3_PROFILES",
-    "UE_MOTIONS",
+    "UE_MOTIONS", "HORIZON_MODES",
     "INFORMATION_MODES", "InformationParams",
     "ChannelParams", "RoiParams", "SwarmParams", "UeParams", "GameParams", "NetworkParams",
     "DiskParams", "AdaptiveParams", "Ns3Params", "DEFAULT_CHANNEL", "choice",
 ]
 
 COVERAGE_MODES = ("fixed", "expected")
+#: the named coverage horizons of ``[game] horizon`` (a distance in metres is the third form)
+HORIZON_MODES = ("auto", "none")
 SOLVE_MODES = ("distributed", "centralized")
 SETTLE_MODES = ("braking", "effort", "braking+effort", "none")
 AVOIDANCE = ("orca", "none")
@@ -229,7 +232,15 @@ class GameParams:
     points) or ``package.module:Class``: "fast" (:mod:`cocogames.game.fast`, locality and
     compiled kernels) or "reference" (:mod:`cocogames.game.reference`, the plain
     transcription); both give the same marginals (to 1e-9) and actions;
-    threads: local games solved in parallel threads (0 = one per core).
+    threads: local games solved in parallel threads (0 = one per core);
+    horizon: the coverage horizon, "auto" (the default), "none" or a distance in metres. For
+    player p of a stage game, a ROI cell whose 3D distance (UAV altitude to the UE height) to
+    every one of p's candidate points (the evaluation points of its feasible actions and of
+    its coasting action) exceeds the horizon contributes nothing to p's terms: p's coverage
+    sums over the cells within the horizon only (the neighbours' RSS still enters the max
+    there). "none" is the exact paper game (every cell counts); "auto" is
+    :meth:`horizon_m`'s distance at which the expected RSS plus 3 fading standard deviations
+    falls to the sensitivity (189 m with the SPEC defaults).
     """
 
     hop_limit: int = 3
@@ -244,9 +255,17 @@ class GameParams:
     max_sweeps: int = 200
     solver: str = "fast"
     threads: int = 0
+    horizon: Any = "auto"
 
     def __post_init__(self):
         check_fields(self, "game")
+        h = self.horizon
+        if isinstance(h, str):
+            choice(h, HORIZON_MODES, "game.horizon")
+        else:
+            check(_finite(h) and not isinstance(h, bool) and h > 0, "game.horizon",
+                  f"must be \"auto\", \"none\" or a distance > 0 m, got {h!r}")
+            object.__setattr__(self, "horizon", float(h))
         check(self.hop_limit >= 1, "game.hop_limit", f"must be >= 1, got {self.hop_limit}")
         check(self.alpha_a >= 0, "game.alpha_a", "must be >= 0")
         check(self.alpha_b >= 0, "game.alpha_b", "must be >= 0")
@@ -261,6 +280,18 @@ class GameParams:
         check(self.rest_tolerance_db >= 0, "game.rest_tolerance_db", "must be >= 0 dB")
         check(self.tol > 0, "game.tol", "must be > 0")
         check(self.max_sweeps >= 1, "game.max_sweeps", "must be >= 1")
+
+    def horizon_m(self, channel: ChannelParams | None = None) -> float:
+        """The coverage horizon in metres (``inf`` for "none"): with "auto", the distance d
+        at which ``T0 - L0 - 10 n log10(d / d0) + 3 sigma_F = S`` for ``channel`` (default
+        the SPEC's), never below d0."""
+        if self.horizon == "none":
+            return math.inf
+        if self.horizon != "auto":
+            return float(self.horizon)
+        ch = DEFAULT_CHANNEL if channel is None else channel
+        margin = ch.tx_power_dbm - ch.ref_loss_db + 3.0 * ch.fading_std_db - ch.sensitivity_dbm
+        return float(ch.ref_distance_m * 10.0 ** (max(margin, 0.0) / (10.0 * ch.exponent)))
 
 
 @dataclass(frozen=True)

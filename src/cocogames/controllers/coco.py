@@ -16,6 +16,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from numba import njit
 
 from cocogames.config.sections import (
     DEFAULT_CHANNEL,
@@ -41,6 +42,35 @@ def disk_hop_counts(uav_pos: np.ndarray, radius: float) -> np.ndarray:
     links = d <= radius
     np.fill_diagonal(links, False)
     return hop_counts_from_links(links)
+
+
+@njit(cache=True, nogil=True)
+def _hops_up_to(links, k):
+    """Hop counts over the symmetric link graph ``links`` ``[m, m]`` bool, by a breadth-first
+    search from every node stopped at ``k`` hops: ``[m, m]`` float, ``inf`` beyond ``k`` (the
+    same as :func:`~cocogames.models.graph.hop_counts_from_links` up to ``k``)."""
+    m = links.shape[0]
+    out = np.full((m, m), np.inf)
+    frontier = np.empty(m, dtype=np.int64)
+    nxt = np.empty(m, dtype=np.int64)
+    for s in range(m):
+        out[s, s] = 0.0
+        frontier[0] = s
+        nf = 1
+        for h in range(1, k + 1):
+            nn = 0
+            for f in range(nf):
+                u = frontier[f]
+                for v in range(m):
+                    if links[u, v] and out[s, v] == np.inf:
+                        out[s, v] = h
+                        nxt[nn] = v
+                        nn += 1
+            if nn == 0:
+                break
+            frontier[:nn] = nxt[:nn]
+            nf = nn
+    return out
 
 
 class CocoController(Controller):
@@ -125,11 +155,12 @@ class CocoController(Controller):
         other members come from the neighbour lists they sent (and i's own); i's own row is
         its routing-table hop count where it has a route within ``hop_limit``, else the hop
         count over those lists capped at ``hop_limit``, so that i's neighbours in the game
-        are exactly ``N_i``."""
+        are exactly ``N_i``. Hop counts among the others are searched up to ``hop_limit``
+        only (``inf`` beyond: a game reads only whether a count is within the limit)."""
         view = obs.view(i)
         k = self.game.hop_limit
         ids = view.ids  # i first, then every UAV with a fresh belief
-        hops = hop_counts_from_links(view.links)
+        hops = _hops_up_to(np.ascontiguousarray(view.links, dtype=np.bool_), k)  # <= k is read
         row = obs.hop_counts[i, ids]
         row = np.where(row <= k, row, np.minimum(hops[0], k))
         row[0] = 0.0

@@ -22,7 +22,15 @@ the tests) by three exact reductions:
    are left out of the supports.
 3. **Sharing.** Predictions, braking points, feasibility, candidate discs and (given the hop
    matrix) the pairwise RSS tables of every UAV pair within k hops are computed once per stage
-   (:class:`FastStage`) and shared by all local games that contain them.
+   (:class:`FastStage`) and shared by all local games that contain them; the ROI's cells,
+   weights and tiles once per ROI (:func:`~cocogames.game.horizon.roi_structures`), also
+   across the per-UAV tables of network information.
+4. **The coverage horizon** (``[game] horizon``, :mod:`cocogames.game.horizon`). A cell
+   beyond player p's horizon is dropped for p (class 0, as the reference drops it from p's
+   sum), and each game reads only the tiles that meet the box of its members' horizon discs,
+   found by index ranges on the global tile grid, so a game costs O(cells within reach), not
+   O(R). A crop that keeps every cell is the whole ROI: with no cell beyond any horizon the
+   game is computed exactly as without one.
 
 Constants dropped in (1) shift ``E[M_i]`` by an amount independent of ``a``; the marginals,
 the executed actions, the residual and the best-response gap of SPEC §6 are invariant to such
@@ -55,12 +63,11 @@ from numba import njit
 
 from cocogames.config.sections import ChannelParams
 
+from .horizon import TileGrid, Tiles, crop, roi_structures
 from .solver import LocalGame, SolverResult, StageSolver, StageTables
 
 __all__ = ["FastSolver", "FastStage", "solve_local"]
 
-#: side of the classification tiles, in cells
-TILE_CELLS = 4
 _EPS_D2 = 1e-9  # m², safety margin on squared-distance comparisons (about 1e-10 dB)
 
 
@@ -70,15 +77,6 @@ class Cells(NamedTuple):
     xy: np.ndarray  #: ``[R, 2]`` m, the cell centres (C-contiguous)
     w: np.ndarray  #: ``[R]``, the cell weights p(r)
     ue_h: float  #: m, the receivers' (UEs') height
-
-
-class Tiles(NamedTuple):
-    """The cells grouped into square tiles (:func:`_tiles`), in CSR form."""
-
-    ptr: np.ndarray  #: ``[T + 1]`` int64, tile t's cells are ``cells[ptr[t]:ptr[t + 1]]``
-    cells: np.ndarray  #: ``[R]`` int64, cell indices, grouped by tile
-    lo: np.ndarray  #: ``[T, 2]`` m, the lower corner of each tile's bounding box of centres
-    hi: np.ndarray  #: ``[T, 2]`` m, its upper corner
 
 
 class Candidates(NamedTuple):
@@ -224,13 +222,37 @@ def _disc_tile_bounds(d, u, lx, ly, hx, hy, ue_h):
     return lo * lo + dz2, hi * hi + dz2
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _beyond_horizon(p, x, y, ue_h, own, cand, hz2):
+    """Whether the cell (x, y) is farther than the horizon (``hz2``, m²) from every one of
+    player p's candidate points (feasible and coasting), 3D: the disc bounds first, then the
+    exact distances (the reference's test, :meth:`StageGame.build`)."""
+    D = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
+    dz2 = (own.z[p] - ue_h) ** 2
+    lo = max(D - own.rho[p], 0.0)
+    if lo * lo + dz2 > hz2:
+        return True
+    if (D + own.rho[p]) ** 2 + dz2 <= hz2:
+        return False
+    for a in range(cand.pos.shape[1]):
+        if cand.feas[p, a] or a == cand.coast:
+            dx = cand.pos[p, a, 0] - x
+            dy = cand.pos[p, a, 1] - y
+            dz = cand.pos[p, a, 2] - ue_h
+            if dx * dx + dy * dy + dz * dz <= hz2:
+                return False
+    return True
+
+
 @njit(cache=True, nogil=True)
-def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
+def _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, hz2):
     """:func:`_classify_kernel` with a first pass over square tiles of cells (``tiles``), and
     separate discs for the members as neighbours (``nbd``, which in ``fixed`` mode shrink to
     their coasting points): a tile whose bounding rectangle is dropped (or own only) for a
     player as a whole is marked without visiting its cells; in the other tiles only the
-    neighbours that can set the per-cell minima are read."""
+    neighbours that can set the per-cell minima are read. Cells beyond player p's coverage
+    horizon (``hz2``, m², ``inf`` for none; :func:`_beyond_horizon` with the
+    :class:`Candidates` ``cand``) are dropped for p (class 0)."""
     cxy, ue_h = cells.xy, cells.ue_h
     nb_ptr, nb_idx = nb.ptr, nb.idx
     P = own.x.shape[0]
@@ -241,7 +263,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
     tmax2 = np.empty(P)
     tqmin2 = np.empty(P)
     tqmax2 = np.empty(P)
-    cand = np.empty(P, dtype=np.int64)
+    cnd = np.empty(P, dtype=np.int64)
     for tile in range(T):
         lx, ly = tiles.lo[tile, 0], tiles.lo[tile, 1]
         hx, hy = tiles.hi[tile, 0], tiles.hi[tile, 1]
@@ -250,10 +272,16 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
             tqmin2[u], tqmax2[u] = _disc_tile_bounds(nbd, u, lx, ly, hx, hy, ue_h)
         c0, c1 = tiles.ptr[tile], tiles.ptr[tile + 1]
         for p in range(P):
+            if tmin2[p] > hz2:
+                continue  # the whole tile is beyond p's horizon
+            edge = tmax2[p] > hz2  # some cells may be beyond it: test them one by one
             s, e = nb_ptr[p], nb_ptr[p + 1]
             if s == e:
                 for i in range(c0, c1):
-                    cls[p, tiles.cells[i]] = 1
+                    r = tiles.cells[i]
+                    if not (edge and _beyond_horizon(p, cxy[r, 0], cxy[r, 1], ue_h, own, cand,
+                                                     hz2)):
+                        cls[p, r] = 1
                 continue
             mdmax = np.inf
             mdmin = np.inf
@@ -263,7 +291,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
                 mdmin = min(mdmin, tqmin2[q])
             if tmin2[p] >= mdmax * (1.0 + 1e-12) + _EPS_D2:
                 continue  # all dropped (cls already 0)
-            if tmax2[p] * (1.0 + 1e-12) + _EPS_D2 <= mdmin:
+            if tmax2[p] * (1.0 + 1e-12) + _EPS_D2 <= mdmin and not edge:
                 for i in range(c0, c1):
                     cls[p, tiles.cells[i]] = 1
                 continue
@@ -271,12 +299,14 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
             for t in range(s, e):
                 q = nb_idx[t]
                 if tqmin2[q] <= mdmax * (1.0 + 1e-12) + _EPS_D2:
-                    cand[nc] = q
+                    cnd[nc] = q
                     nc += 1
             for i in range(c0, c1):
                 r = tiles.cells[i]
                 x = cxy[r, 0]
                 y = cxy[r, 1]
+                if edge and _beyond_horizon(p, x, y, ue_h, own, cand, hz2):
+                    continue
                 D = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
                 dz2 = (own.z[p] - ue_h) ** 2
                 lo = max(D - own.rho[p], 0.0)
@@ -285,7 +315,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
                 min_dmax = np.inf
                 min_dmin = np.inf
                 for j in range(nc):
-                    q = cand[j]
+                    q = cnd[j]
                     Dq = math.sqrt((x - nbd.x[q]) ** 2 + (y - nbd.y[q]) ** 2)
                     dzq = (nbd.z[q] - ue_h) ** 2
                     lq = max(Dq - nbd.rho[q], 0.0)
@@ -301,27 +331,16 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
 
 
 def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, oz, rho,
-                    nb_ptr, nb_idx, qx, qy, qz, qrho):
+                    nb_ptr, nb_idx, qx, qy, qz, qrho, cand=None, horizon=math.inf):
     """:func:`_classify_tiled_kernel` called with plain arrays (``q*``: the neighbours'
-    discs); ``_classify_tiled(cells, *stage.tiles, ...)`` unpacks a :class:`Tiles`."""
+    discs; ``cand``: the :class:`Candidates`, read only with a finite ``horizon`` m);
+    ``_classify_tiled(cells, *stage.tiles, ...)`` unpacks a :class:`Tiles`."""
+    if cand is None:
+        cand = Candidates(np.zeros((len(ox), 1, 3)), np.ones((len(ox), 1), bool), 0, 1.0)
     return _classify_tiled_kernel(Cells(cxy, np.zeros(cxy.shape[0]), float(ue_h)),
                                   Tiles(tile_ptr, tile_cells, tile_lo, tile_hi),
                                   Discs(ox, oy, oz, rho), Neighbours(nb_ptr, nb_idx),
-                                  Discs(qx, qy, qz, qrho))
-
-
-def _tiles(cells: np.ndarray, size: float) -> Tiles:
-    """Group cell centres into square tiles of side ``size`` m: CSR pointers, cell indices,
-    and each tile's bounding rectangle of centres."""
-    key = np.floor(cells / size).astype(np.int64)
-    key = (key[:, 0] - key[:, 0].min()) * (key[:, 1].max() - key[:, 1].min() + 1) \
-        + (key[:, 1] - key[:, 1].min())
-    order = np.argsort(key, kind="stable")
-    uniq, start = np.unique(key[order], return_index=True)
-    ptr = np.append(start, len(order)).astype(np.int64)
-    lo = np.minimum.reduceat(cells[order], start, axis=0)
-    hi = np.maximum.reduceat(cells[order], start, axis=0)
-    return Tiles(ptr, order.astype(np.int64), np.ascontiguousarray(lo), np.ascontiguousarray(hi))
+                                  Discs(qx, qy, qz, qrho), cand, float(horizon) ** 2)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -765,7 +784,10 @@ class FastStage:
     centres, radii : ``[n, 3]`` m, ``[n]`` m: a horizontal disc around each UAV's evaluated
         candidates (feasible ones and the coasting one), for the locality bounds
     cells : ``[R, 2]`` m, contiguous; weights : ``[R]``
-    tiles : Tiles, the cells grouped into square tiles (:func:`_tiles`)
+    tiles : Tiles, the cells grouped into square tiles (:func:`~cocogames.game.horizon.tiles`)
+    horizon : m, the coverage horizon (``inf``: none), ``tables.game.horizon_m``
+    grid : TileGrid, the cells on the global tile grid, to crop each game's cells to the box
+        its members' horizons reach (:func:`~cocogames.game.horizon.crop`)
     pairs, pair_id : the pairwise RSS tables ``[U, A, A]`` dBm of every UAV pair within the
         hop limit (either way) and the id of each ordered pair's table (``-1``: none); a pair
         sits in ~|N_i| local games, so its table is computed once here
@@ -777,6 +799,8 @@ class FastStage:
     cells: np.ndarray
     weights: np.ndarray
     tiles: Tiles
+    horizon: float = math.inf
+    grid: TileGrid | None = None
     pairs: np.ndarray | None = None
     pair_id: np.ndarray | None = None
 
@@ -791,8 +815,7 @@ class FastStage:
         centre = 0.5 * (lo + hi)
         rad = np.sqrt(np.where(use, ((xy - centre[:, None, :]) ** 2).sum(-1), 0.0).max(axis=1))
         centres = np.column_stack([centre, tables.candidates[:, 0, 2]])
-        roi = tables.roi
-        cells = np.ascontiguousarray(roi.cells, dtype=float)
+        cells, weights, tiles, grid = roi_structures(tables.roi)
         pairs = pair_id = None
         if share_pairs:
             hops = tables.hop_counts
@@ -804,9 +827,8 @@ class FastStage:
             pairs = _to_rss(_pair_store(np.ascontiguousarray(evalp), pu.astype(np.int64),
                                         pv.astype(np.int64), tables.channel.ref_distance_m),
                             tables.channel)
-        return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells,
-                   np.asarray(roi.weights, float), _tiles(cells, TILE_CELLS * roi.cell_size),
-                   pairs, pair_id)
+        return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells, weights, tiles,
+                   tables.game.horizon_m(tables.channel), grid, pairs, pair_id)
 
 
 class FastSolver(StageSolver):
@@ -840,7 +862,7 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     cen = stage.centres[members]
     own = Discs(np.ascontiguousarray(cen[:, 0]), np.ascontiguousarray(cen[:, 1]),
                 np.ascontiguousarray(cen[:, 2]), np.ascontiguousarray(stage.radii[members]))
-    cells = Cells(stage.cells, stage.weights, tables.ue_height)
+    cells, tiles = _game_cells(stage, own, tables.ue_height)
     expected = params.coverage == "expected"
     if expected:  # as a neighbour, a member is its disc of candidates ...
         nbd = own
@@ -848,7 +870,7 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
         cp = cand.pos[:, tables.coast_action, :]
         nbd = Discs(np.ascontiguousarray(cp[:, 0]), np.ascontiguousarray(cp[:, 1]),
                     np.ascontiguousarray(cp[:, 2]), np.full(len(members), 1e-9))
-    cls = _classify_tiled_kernel(cells, stage.tiles, own, nb, nbd)
+    cls = _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, stage.horizon ** 2)
     con, mcoast = _contested(cls, cells, cand, own, nb, nbd, expected)
     d_own, owner, cell = _own_distances(cls, cells, cand)
     lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, cells.w, len(members))
@@ -877,6 +899,29 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     t2 = time.perf_counter()
     return StageSolver.finish(game, q, expected_payoffs, sweeps, converged, t1 - t0, t2 - t1,
                               n_contested=int(con.cstart[-1]))
+
+
+def _game_cells(stage: FastStage, own: Discs, ue_h: float) -> tuple[Cells, Tiles]:
+    """The cells a local game reads and their tiles: every ROI cell without a horizon, else
+    those of the tiles that meet the box of the members' horizon discs (a cell farther than
+    the horizon from all of a player's candidates, which lie in its disc ``own``, is nobody's
+    concern there). A crop that keeps every cell is the whole ROI, as without a horizon."""
+    h = stage.horizon
+    full = Cells(stage.cells, stage.weights, ue_h), stage.tiles
+    if not math.isfinite(h) or stage.grid is None:
+        return full
+    reach2 = h * h - (own.z - ue_h) ** 2
+    some = reach2 >= 0
+    if not some.any():  # no member reaches the ground: no cell counts
+        box = (0.0, -1.0, 0.0, -1.0)
+    else:
+        ext = np.sqrt(reach2[some]) + own.rho[some]
+        box = (float((own.x[some] - ext).min()), float((own.x[some] + ext).max()),
+               float((own.y[some] - ext).min()), float((own.y[some] + ext).max()))
+    ids, tiles = crop(stage.grid, box)
+    if len(ids) == len(stage.cells):
+        return full
+    return Cells(np.ascontiguousarray(stage.cells[ids]), stage.weights[ids], ue_h), tiles
 
 
 def _to_rss(d, ch: ChannelParams) -> np.ndarray:

@@ -34,6 +34,18 @@ __all__ = ["StageTables", "LocalGame", "SolverResult", "StageSolver", "best_acti
            "equilibrium_diagnostics"]
 
 
+def _feasible_all(vel: np.ndarray, accels: np.ndarray, tau: float, v_max: float) -> np.ndarray:
+    """:func:`~cocogames.models.dynamics.feasible_actions` of every UAV at once, ``[n, A]``
+    bool (the same element-wise tests)."""
+    v = vel[:, None, :2]
+    v_next = v + accels[None, :, :] * tau
+    ok = (np.abs(v_next) <= v_max + 1e-9) | (np.abs(v_next) < np.abs(v))
+    feas = ok.all(axis=2)
+    for u in np.flatnonzero(~feas.any(axis=1)):  # the guard of feasible_actions
+        feas[u] = feasible_actions(vel[u], accels, tau, v_max)
+    return feas
+
+
 @dataclass(frozen=True)
 class StageTables:
     """Per-stage, per-UAV data shared by every local game that contains the UAV.
@@ -88,8 +100,7 @@ class StageTables:
         vel = np.asarray(uav_vel, dtype=float)
         accels = acceleration_grid() if accelerations is None else np.asarray(accelerations, float)
         cand, vnext, evalp, coast = candidate_points(pos, vel, accels, tau, game.settle, a_brake)
-        feas = np.array([feasible_actions(v, accels, tau, v_max) for v in vel],
-                        dtype=bool).reshape(pos.shape[0], len(accels))
+        feas = _feasible_all(vel, accels, tau, v_max)
         effort = (game.effort_weight * np.einsum("ak,ak->a", accels, accels)
                   if "effort" in game.settle else np.zeros(len(accels)))
         return cls(accels, coast, cand, vnext, evalp, feas, effort, roi,

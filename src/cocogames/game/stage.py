@@ -9,6 +9,12 @@ Payoff of player i at a joint action x (all RSS in dBm)::
     M_i(x) = alpha_a * sum_r max(psi_R(c_i(x_i), r), max_{j in N_i} psi_R(c_j(x_j), r)) p(r)
            + alpha_b * sum_{j in N_i} psi_R(c_i(x_i), c_j(x_j))  [- effort_weight |a|², settle="effort"]
 
+With a coverage horizon h (``[game] horizon``, :meth:`GameParams.horizon_m`) the coverage
+sum of player i runs over the cells within h of at least one of i's candidate points (3D
+distance from the evaluation point of a feasible or the coasting action to the receiver at the
+UE height): a cell farther from all of them contributes nothing to i's terms. ``h = inf``
+("none") is the paper's game.
+
 Coverage modes: ``expected`` takes the exact expectation of the max over independent
 neighbour marginals; ``fixed`` holds the neighbours at their coasting (zero-acceleration)
 predictions inside the max, so coverage depends on the player's own action only.
@@ -16,6 +22,7 @@ predictions inside the max, so coverage depends on the player's own action only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,8 +40,10 @@ from cocogames.models.dynamics import acceleration_grid, braking_point, feasible
 from cocogames.models.graph import neighbourhoods
 from cocogames.models.roi import Roi
 
+from .horizon import horizon_drops_cells, payoff_within_horizon
+
 __all__ = ["StageGame", "candidate_points", "neighbourhoods", "expected_max_coverage",
-           "payoff_at_positions"]
+           "horizon_mask", "payoff_at_positions"]
 
 _DEFAULT = GameParams()
 
@@ -58,6 +67,8 @@ def expected_max_coverage(own: np.ndarray, others: np.ndarray, probs: np.ndarray
     ``[A]``, the expected coverage of each action (dBm).
     """
     m, b, r = others.shape
+    if r == 0:
+        return np.zeros(own.shape[0])
     values = others.transpose(2, 0, 1).reshape(r, m * b)            # [R, K]
     owner = np.repeat(np.arange(m), b)                               # [K]
     q = np.broadcast_to(probs.reshape(1, m * b), (r, m * b))
@@ -88,13 +99,23 @@ def expected_max_coverage(own: np.ndarray, others: np.ndarray, probs: np.ndarray
 def payoff_at_positions(pos: np.ndarray, roi: Roi, neighbours: list[np.ndarray],
                         alpha_a: float = _DEFAULT.alpha_a, alpha_b: float = _DEFAULT.alpha_b,
                         ue_height: float = 1.5,
-                        channel: ChannelParams = DEFAULT_CHANNEL) -> np.ndarray:
+                        channel: ChannelParams = DEFAULT_CHANNEL,
+                        horizon: float = math.inf) -> np.ndarray:
     """``M_i`` of every UAV when the swarm stands at ``pos`` (``[n, 3]`` m); ``[n]`` dBm.
 
     The metric ``mean_payoff`` uses this for every controller, at the planned positions and
-    with the neighbourhoods of the decision.
+    with the neighbourhoods of the decision, under the scenario's coverage horizon
+    (``horizon`` m, :meth:`GameParams.horizon_m`; ``inf``: none): the coverage of i sums over
+    the cells within the horizon (3D) of at least one member of ``{i} ∪ N_i``, where the max
+    is taken (a cell none of them can be heard from adds nothing). Where that drops no cell
+    (:func:`~cocogames.game.horizon.horizon_drops_cells`, e.g. the paper's configurations)
+    this is the plain ``n x R`` evaluation, the same floats as without a horizon; otherwise
+    :func:`~cocogames.game.horizon.payoff_within_horizon` reads only the cells within reach.
     """
     pos = np.asarray(pos, dtype=float)
+    if horizon_drops_cells(pos, roi, neighbours, ue_height, horizon):
+        return payoff_within_horizon(pos, roi, neighbours, alpha_a, alpha_b, ue_height,
+                                     channel, horizon)
     cells = roi.cells_3d(ue_height)
     field_ = rss_between_dbm(pos[:, None, :], cells[None, :, :], channel)      # [n, R]
     pair = rss_between_dbm(pos[:, None, :], pos[None, :, :], channel)
@@ -103,6 +124,24 @@ def payoff_at_positions(pos: np.ndarray, roi: Roi, neighbours: list[np.ndarray],
         group = np.concatenate([[i], nb]).astype(int)
         out[i] = (alpha_a * field_[group].max(axis=0) @ roi.weights
                   + alpha_b * pair[i, nb].sum())
+    return out
+
+
+def horizon_mask(eval_positions, feasible, coast: int, cells_3d: np.ndarray,
+                 horizon: float) -> np.ndarray | None:
+    """``[P, R]`` bool: the cells within ``horizon`` m (3D) of at least one of each player's
+    candidate points, the evaluation points ``[P, A, 3]`` of its feasible actions
+    (``feasible`` ``[P, A]``) and of the coasting action; None when ``horizon`` is infinite."""
+    if not math.isfinite(horizon):
+        return None
+    evalp = np.asarray(eval_positions, dtype=float)
+    use = np.array(feasible, dtype=bool, copy=True)
+    use[:, coast] = True
+    h2 = float(horizon) ** 2
+    out = np.zeros((evalp.shape[0], cells_3d.shape[0]), dtype=bool)
+    for i in range(evalp.shape[0]):
+        diff = evalp[i][use[i]][:, None, :] - cells_3d[None, :, :]
+        out[i] = ((diff * diff).sum(-1) <= h2).any(axis=0)
     return out
 
 
@@ -156,6 +195,9 @@ class StageGame:
         Per player, local indices of ``N_i``.
     fields : ``[P, A, R]`` dBm
         ``psi_R(eval_i(a), r)`` for every player, action and ROI cell.
+    in_horizon : ``[P, R]`` bool or None
+        The cells within the coverage horizon of each player (:func:`horizon_mask`), the only
+        ones its coverage sums over; None: every cell (no horizon).
     """
 
     players: np.ndarray
@@ -173,6 +215,7 @@ class StageGame:
     effort: np.ndarray
     coast_action: int
     channel: ChannelParams = DEFAULT_CHANNEL
+    in_horizon: np.ndarray | None = None
     _pair: dict = field(default_factory=dict, repr=False)
     _fixed_cov: dict = field(default_factory=dict, repr=False)
 
@@ -183,7 +226,7 @@ class StageGame:
               tau: float = 1.0, v_max: float = 5.0, settle: str = _DEFAULT.settle,
               effort_weight: float = _DEFAULT.effort_weight, a_brake: float | None = None,
               ue_height: float = 1.5, channel: ChannelParams = DEFAULT_CHANNEL,
-              players=None) -> StageGame:
+              players=None, horizon: str | float = _DEFAULT.horizon) -> StageGame:
         """Build the stage game from the swarm state; the defaults are the scenario's
         (:class:`~cocogames.config.sections.GameParams`), ``settle="none"``,
         ``effort_weight=0`` give the paper's plain game.
@@ -200,6 +243,8 @@ class StageGame:
             :class:`cocogames.config.sections.GameParams`
         a_brake : braking deceleration for ``settle="braking"`` (m/s²), default max |a|
         players : ``[n]`` int, global indices to record (default ``arange(n)``)
+        horizon : the coverage horizon, "auto", "none" (the paper's game) or metres, as
+            ``[game] horizon`` (:meth:`GameParams.horizon_m`, with ``channel``)
         """
         choice(coverage, COVERAGE_MODES, "game.coverage")
         pos = np.asarray(uav_pos, dtype=float)
@@ -218,7 +263,9 @@ class StageGame:
                    feasible=feas, neighbours=neighbourhoods(hop_counts, hop_limit), fields=fields,
                    weights=np.asarray(roi.weights, float), coverage=coverage,
                    alpha_a=float(alpha_a), alpha_b=float(alpha_b), effort=effort,
-                   coast_action=coast, channel=channel)
+                   coast_action=coast, channel=channel,
+                   in_horizon=horizon_mask(evalp, np.array(feas), coast, cells,
+                                           GameParams(horizon=horizon).horizon_m(channel)))
 
     @classmethod
     def from_local(cls, game) -> StageGame:
@@ -234,7 +281,9 @@ class StageGame:
                    neighbours=neighbourhoods(game.hop_counts, p.hop_limit), fields=fields,
                    weights=np.asarray(t.roi.weights, float), coverage=p.coverage,
                    alpha_a=float(p.alpha_a), alpha_b=float(p.alpha_b), effort=t.effort,
-                   coast_action=t.coast_action, channel=t.channel)
+                   coast_action=t.coast_action, channel=t.channel,
+                   in_horizon=horizon_mask(evalp, game.feasible, t.coast_action, cells,
+                                           p.horizon_m(t.channel)))
 
     @property
     def n_players(self) -> int:
@@ -258,14 +307,21 @@ class StageGame:
                                                   self.channel)
         return self._pair[key]
 
+    def _cells(self, i: int):
+        """The cells player i's coverage sums over: a slice or mask of the ROI's."""
+        if self.in_horizon is None or self.in_horizon[i].all():
+            return slice(None)
+        return self.in_horizon[i]
+
     def fixed_coverage(self, i: int) -> np.ndarray:
         """``psi_C,i(a)`` with neighbours coasting, ``[A]`` dBm (the ``fixed`` mode; cached)."""
         if i not in self._fixed_cov:
-            own = self.fields[i]
+            r = self._cells(i)
+            own = self.fields[i][:, r]
             nb = self.neighbours[i]
             if len(nb):
-                own = np.maximum(own, self.fields[nb, self.coast_action].max(axis=0))
-            self._fixed_cov[i] = own @ self.weights
+                own = np.maximum(own, self.fields[nb, self.coast_action][:, r].max(axis=0))
+            self._fixed_cov[i] = own @ self.weights[r]
         return self._fixed_cov[i]
 
     # --- payoffs ---------------------------------------------------------------------------
@@ -278,8 +334,9 @@ class StageGame:
         if self.coverage == "fixed" or len(nb) == 0:
             cov = self.fixed_coverage(i)[a]
         else:
-            best = np.maximum(self.fields[i, a], self.fields[nb, x[nb]].max(axis=0))
-            cov = best @ self.weights
+            r = self._cells(i)
+            best = np.maximum(self.fields[i, a][r], self.fields[nb, x[nb]][:, r].max(axis=0))
+            cov = best @ self.weights[r]
         pair = sum(self.pair_table(i, j)[a, x[j]] for j in nb)
         return float(self.alpha_a * cov + self.alpha_b * pair - self.effort[a])
 
@@ -289,7 +346,9 @@ class StageGame:
         if self.coverage == "fixed" or len(nb) == 0:
             return self.fixed_coverage(i)
         probs = np.stack([marginals[j] for j in nb])
-        return expected_max_coverage(self.fields[i], self.fields[nb], probs, self.weights)
+        r = self._cells(i)
+        return expected_max_coverage(self.fields[i][:, r], self.fields[nb][:, :, r], probs,
+                                     self.weights[r])
 
     def expected_pairwise(self, i: int, marginals) -> np.ndarray:
         """``sum_{j in N_i} E_{Q_j}[psi_R(c_i(a), c_j(x_j))]``, ``[A]`` dBm."""

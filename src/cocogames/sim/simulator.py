@@ -143,7 +143,8 @@ class Simulator:
         used = (decision.neighbourhoods if decision.neighbourhoods is not None
                 else neighbourhoods(hop_counts, hop_limit))
         payoff = payoff_at_positions(decision.planned_pos, obs.roi, used, sc.game.alpha_a,
-                                     sc.game.alpha_b, sc.ues.height, sc.channel)
+                                     sc.game.alpha_b, sc.ues.height, sc.channel,
+                                     sc.game.horizon_m(sc.channel))  # under the horizon
         faded = self.backend.ue_rss_faded_dbm(self.uav_pos, self.ues.pos)
         info_metrics = (self.messages.metrics(decision, self.uav_pos, self.t)
                         if self.messages is not None else M.perfect_information_metrics())

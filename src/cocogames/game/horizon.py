@@ -1,0 +1,281 @@
+"""The coverage horizon's geometry (``[game] horizon``): the ROI's cells grouped into square
+tiles, crops of a game's cells to the box its players' horizons reach, and the payoff metric
+under the horizon (:func:`payoff_within_horizon`).
+
+A ROI's cells lie on a global grid of pitch ``cell_size``; :func:`tile_grid` sorts them into
+tiles of :data:`TILE_CELLS` x :data:`TILE_CELLS` cells by tile row and column, so that the
+cells inside a box are found by index ranges (:func:`crop`), never by a scan of every cell.
+:func:`roi_structures` builds these once per ROI object and every local game of the stage
+shares them.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = ["TILE_CELLS", "TileGrid", "Tiles", "crop", "horizon_drops_cells", "payoff_within_horizon",
+           "roi_structures", "tile_grid", "tiles"]
+
+#: side of the classification tiles, in cells
+TILE_CELLS = 4
+
+
+class Tiles(NamedTuple):
+    """The cells grouped into square tiles (:func:`_tiles`), in CSR form."""
+
+    ptr: np.ndarray  #: ``[T + 1]`` int64, tile t's cells are ``cells[ptr[t]:ptr[t + 1]]``
+    cells: np.ndarray  #: ``[R]`` int64, cell indices, grouped by tile
+    lo: np.ndarray  #: ``[T, 2]`` m, the lower corner of each tile's bounding box of centres
+    hi: np.ndarray  #: ``[T, 2]`` m, its upper corner
+
+
+def tiles(cells: np.ndarray, size: float) -> Tiles:
+    """Group cell centres into square tiles of side ``size`` m: CSR pointers, cell indices,
+    and each tile's bounding rectangle of centres."""
+    key = np.floor(cells / size).astype(np.int64)
+    key = (key[:, 0] - key[:, 0].min()) * (key[:, 1].max() - key[:, 1].min() + 1) \
+        + (key[:, 1] - key[:, 1].min())
+    order = np.argsort(key, kind="stable")
+    uniq, start = np.unique(key[order], return_index=True)
+    ptr = np.append(start, len(order)).astype(np.int64)
+    lo = np.minimum.reduceat(cells[order], start, axis=0)
+    hi = np.maximum.reduceat(cells[order], start, axis=0)
+    return Tiles(ptr, order.astype(np.int64), np.ascontiguousarray(lo), np.ascontiguousarray(hi))
+
+
+class TileGrid(NamedTuple):
+    """The ROI's cells grouped into square tiles on the global grid (side ``size`` m, tile
+    (tx, ty) holds the centres in ``[tx size, (tx + 1) size) x [ty size, (ty + 1) size)``),
+    sorted by row ``ty`` then ``tx``, for cropping a game's cells to a box
+    (:func:`crop`) without visiting the others."""
+
+    tiles: Tiles  #: the tiles; ``tiles.cells`` are ROI cell indices, ascending in each tile
+    tx: np.ndarray  #: ``[T]`` int64, each tile's column
+    row_ptr: np.ndarray  #: ``[NY + 1]`` int64, tile row ``ty0 + k`` is ``row_ptr[k]:row_ptr[k+1]``
+    ty0: int  #: the first tile row
+    size: float  #: m, the tile side
+
+
+def tile_grid(cells: np.ndarray, cell_size: float) -> TileGrid:
+    """The :class:`TileGrid` of cell centres ``[R, 2]`` m on a grid of pitch ``cell_size``."""
+    size = TILE_CELLS * float(cell_size)
+    key = np.floor(cells / size).astype(np.int64)
+    tx, ty = key[:, 0], key[:, 1]
+    ty0 = int(ty.min()) if len(ty) else 0
+    order = np.lexsort((np.arange(len(tx)), tx, ty))
+    k = (ty[order] - ty0) * (int(tx.max() - tx.min()) + 1 if len(tx) else 1) \
+        + (tx[order] - (tx.min() if len(tx) else 0))
+    uniq, start = np.unique(k, return_index=True)
+    ptr = np.append(start, len(order)).astype(np.int64)
+    lo = np.minimum.reduceat(cells[order], start, axis=0)
+    hi = np.maximum.reduceat(cells[order], start, axis=0)
+    tile_tx = tx[order][start].astype(np.int64)
+    tile_ty = ty[order][start] - ty0
+    row_ptr = np.searchsorted(tile_ty, np.arange(int(tile_ty.max()) + 2 if len(tile_ty) else 1))
+    return TileGrid(Tiles(ptr, order.astype(np.int64), np.ascontiguousarray(lo),
+                          np.ascontiguousarray(hi)), tile_tx, row_ptr.astype(np.int64), ty0, size)
+
+
+@njit(cache=True, nogil=True)
+def _crop_kernel(grid, txlo, txhi, tylo, tyhi):
+    """The tiles of ``grid`` (:class:`TileGrid`) in the tile box [txlo, txhi] x [tylo, tyhi],
+    as (ROI cell ids ``[C]``, tile pointers ``[T' + 1]``, tile ids ``[T']``)."""
+    ny = grid.row_ptr.shape[0] - 1
+    r0 = max(tylo - grid.ty0, 0)
+    r1 = min(tyhi - grid.ty0, ny - 1)
+    ptr = grid.tiles.ptr
+    ids = np.empty(max(grid.tx.shape[0], 1), dtype=np.int64)
+    nt = 0
+    nc = 0
+    for row in range(r0, r1 + 1):
+        a, b = grid.row_ptr[row], grid.row_ptr[row + 1]
+        a = a + np.searchsorted(grid.tx[a:b], txlo)
+        b = a + np.searchsorted(grid.tx[a:b], txhi, side="right")
+        for t in range(a, b):
+            ids[nt] = t
+            nt += 1
+            nc += ptr[t + 1] - ptr[t]
+    cells = np.empty(nc, dtype=np.int64)
+    tptr = np.zeros(nt + 1, dtype=np.int64)
+    c = 0
+    for i in range(nt):
+        t = ids[i]
+        for j in range(ptr[t], ptr[t + 1]):
+            cells[c] = grid.tiles.cells[j]
+            c += 1
+        tptr[i + 1] = c
+    return cells, tptr, ids[:nt]
+
+
+def crop(grid: TileGrid, box) -> tuple[np.ndarray, Tiles]:
+    """The cells of ``grid``'s tiles that meet ``box`` (xlo, xhi, ylo, yhi m): ROI cell ids
+    ``[C]`` and the :class:`Tiles` of the cropped cells (local indices)."""
+    xlo, xhi, ylo, yhi = box
+    s = grid.size
+    cells, tptr, ids = _crop_kernel(grid, int(math.floor(xlo / s)), int(math.floor(xhi / s)),
+                                    int(math.floor(ylo / s)), int(math.floor(yhi / s)))
+    t = grid.tiles
+    return cells, Tiles(tptr, np.arange(len(cells), dtype=np.int64),
+                        np.ascontiguousarray(t.lo[ids]), np.ascontiguousarray(t.hi[ids]))
+
+
+_ROI_CACHE: dict = {}
+_ROI_LOCK = threading.Lock()
+
+
+def roi_structures(roi) -> tuple:
+    """``(cells [R, 2], weights [R], tiles, grid)`` of a ROI, built once per ROI object (every
+    local game of a stage, each with its own :class:`StageTables` in network mode, shares
+    them); the last few ROIs are kept."""
+    with _ROI_LOCK:
+        hit = _ROI_CACHE.get(id(roi))
+        if hit is not None and hit[0] is roi:
+            return hit[1]
+    cells = np.ascontiguousarray(roi.cells, dtype=float)
+    out = (cells, np.asarray(roi.weights, float), tiles(cells, TILE_CELLS * roi.cell_size),
+           tile_grid(cells, roi.cell_size))
+    with _ROI_LOCK:
+        while len(_ROI_CACHE) >= 4:
+            _ROI_CACHE.pop(next(iter(_ROI_CACHE)))
+        _ROI_CACHE[id(roi)] = (roi, out)
+    return out
+
+
+
+
+@njit(cache=True, nogil=True)
+def _payoff_kernel(pos, gptr, gidx, grid, cxy, w, ue_h, hz2, d0, c0, slope, alpha_a, alpha_b):
+    """``M_i`` of every UAV standing at ``pos`` ``[n, 3]`` over the groups ``{i} ∪ N_i``
+    (CSR ``gptr``, ``gidx``, i first), the coverage summed over the cells within the horizon
+    (``hz2``, m²) of at least one member of the group, found through ``grid``
+    (:class:`TileGrid`) tile by tile; RSS ``c0 - slope log10(max(d, d0) / d0)``."""
+    n = pos.shape[0]
+    out = np.zeros(n)
+    ty0 = grid.ty0
+    ny = grid.row_ptr.shape[0] - 1
+    ptr = grid.tiles.ptr
+    for i in range(n):
+        g0, g1 = gptr[i], gptr[i + 1]
+        xlo = ylo = np.inf
+        xhi = yhi = -np.inf
+        for g in range(g0, g1):  # the box of the members' horizon discs
+            j = gidx[g]
+            reach2 = hz2 - (pos[j, 2] - ue_h) ** 2
+            if reach2 >= 0.0:
+                ext = math.sqrt(reach2)
+                xlo = min(xlo, pos[j, 0] - ext)
+                xhi = max(xhi, pos[j, 0] + ext)
+                ylo = min(ylo, pos[j, 1] - ext)
+                yhi = max(yhi, pos[j, 1] + ext)
+        cov = 0.0
+        if xlo <= xhi:
+            txlo = int(math.floor(xlo / grid.size))
+            txhi = int(math.floor(xhi / grid.size))
+            r0 = max(int(math.floor(ylo / grid.size)) - ty0, 0)
+            r1 = min(int(math.floor(yhi / grid.size)) - ty0, ny - 1)
+            for row in range(r0, r1 + 1):
+                a, b = grid.row_ptr[row], grid.row_ptr[row + 1]
+                a2 = a + np.searchsorted(grid.tx[a:b], txlo)
+                b2 = a + np.searchsorted(grid.tx[a:b], txhi, side="right")
+                for t in range(a2, b2):
+                    for k in range(ptr[t], ptr[t + 1]):
+                        r = grid.tiles.cells[k]
+                        x, y = cxy[r, 0], cxy[r, 1]
+                        best = np.inf
+                        for g in range(g0, g1):
+                            j = gidx[g]
+                            dz = pos[j, 2] - ue_h
+                            dj = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2 + dz * dz
+                            if dj < best:
+                                best = dj
+                        if best > hz2:
+                            continue
+                        d = max(math.sqrt(best), d0)
+                        cov += w[r] * (c0 - slope * math.log10(d / d0))
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        pair = 0.0
+        for g in range(g0, g1):
+            j = gidx[g]
+            if j == i:
+                continue
+            d = math.sqrt((pos[j, 0] - xi) ** 2 + (pos[j, 1] - yi) ** 2 + (pos[j, 2] - zi) ** 2)
+            pair += c0 - slope * math.log10(max(d, d0) / d0)
+        out[i] = alpha_a * cov + alpha_b * pair
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _drops_kernel(pos, gptr, gidx, ends, cxy, ue_h, hz2):
+    """Whether some cell lies beyond the horizon of every member of some group (see
+    :func:`horizon_drops_cells`)."""
+    for i in range(pos.shape[0]):
+        dz2 = (pos[i, 2] - ue_h) ** 2
+        near = True
+        for k in range(ends.shape[0]):  # the farthest cell from i is the end of a grid row
+            if (pos[i, 0] - ends[k, 0]) ** 2 + (pos[i, 1] - ends[k, 1]) ** 2 + dz2 > hz2:
+                near = False
+                break
+        if near:
+            continue
+        for r in range(cxy.shape[0]):
+            seen = False
+            for g in range(gptr[i], gptr[i + 1]):
+                j = gidx[g]
+                dz = pos[j, 2] - ue_h
+                if (pos[j, 0] - cxy[r, 0]) ** 2 + (pos[j, 1] - cxy[r, 1]) ** 2 + dz * dz <= hz2:
+                    seen = True
+                    break
+            if not seen:
+                return True
+    return False
+
+
+def _groups(neighbours: list) -> tuple[np.ndarray, np.ndarray]:
+    """``{i} ∪ N_i`` of every i in CSR form, i first."""
+    n = len(neighbours)
+    sizes = np.array([len(nb) for nb in neighbours], dtype=np.int64) + 1
+    gptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(sizes, out=gptr[1:])
+    gidx = (np.concatenate([np.concatenate([[i], nb]) for i, nb in enumerate(neighbours)])
+            .astype(np.int64) if n else np.zeros(0, np.int64))
+    return gptr, gidx
+
+
+def horizon_drops_cells(pos: np.ndarray, roi, neighbours: list, ue_height: float,
+                        horizon: float) -> bool:
+    """Whether some ROI cell is farther than ``horizon`` m (3D) from every member of some
+    group ``{i} ∪ N_i`` standing at ``pos`` ``[n, 3]``: exact, and quick where each UAV alone
+    reaches every cell (then only the ends of the grid rows are read)."""
+    if not math.isfinite(horizon) or roi.n_cells == 0:
+        return False
+    cells = np.ascontiguousarray(roi.cells, dtype=float)
+    new_row = np.flatnonzero(np.diff(cells[:, 1]) != 0) + 1
+    first = np.concatenate([[0], new_row])
+    last = np.concatenate([new_row - 1, [len(cells) - 1]])
+    ends = np.ascontiguousarray(cells[np.concatenate([first, last])])
+    gptr, gidx = _groups(neighbours)
+    return bool(_drops_kernel(np.ascontiguousarray(pos, dtype=float), gptr, gidx, ends, cells,
+                              float(ue_height), float(horizon) ** 2))
+
+
+def payoff_within_horizon(pos: np.ndarray, roi, neighbours: list, alpha_a: float,
+                          alpha_b: float, ue_height: float, channel, horizon: float
+                          ) -> np.ndarray:
+    """``M_i`` of every UAV at ``pos`` ``[n, 3]`` with neighbourhoods ``neighbours`` (global
+    ids) under the horizon: ``alpha_a sum_r max_{g in G_i} psi(pos_g, r) p(r) + alpha_b
+    sum_{j in N_i} psi(pos_i, pos_j)``, ``G_i = {i} ∪ N_i``, the sum over the ROI cells
+    within ``horizon`` m (3D) of at least one member of ``G_i`` (a cell none of them can be
+    heard from adds nothing); ``[n]`` dBm, in O(sum_i |G_i| x cells within their reach)."""
+    pos = np.ascontiguousarray(pos, dtype=float)
+    gptr, gidx = _groups(neighbours)
+    cells, weights, _, grid = roi_structures(roi)
+    ch = channel
+    return _payoff_kernel(pos, gptr, gidx, grid, cells, weights, float(ue_height),
+                          float(horizon) ** 2, float(ch.ref_distance_m),
+                          float(ch.tx_power_dbm - ch.ref_loss_db), 10.0 * float(ch.exponent),
+                          float(alpha_a), float(alpha_b))
