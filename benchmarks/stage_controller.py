@@ -30,7 +30,8 @@ def main() -> None:
         sc = Scenario(preset="scale", swarm=SwarmParams(n_uavs=n))
         game = dataclasses.replace(sc.game, threads=a.threads)
         if a.horizon is not None:
-            game = dataclasses.replace(game, horizon=a.horizon)
+            h = a.horizon if a.horizon in ("auto", "none") else float(a.horizon)
+            game = dataclasses.replace(game, horizon=h)
         if a.coverage is not None:
             game = dataclasses.replace(game, coverage=a.coverage)
         sim = Simulator(dataclasses.replace(sc, game=game))

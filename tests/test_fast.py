@@ -303,3 +303,29 @@ def test_a_horizon_that_drops_no_cell_gives_the_same_floats_as_none():
             ra, rb = (mean_field(StageGame.build(pos, vel, roi, hop_counts, coverage,
                                                  horizon=h)) for h in (1e5, "none"))
             np.testing.assert_array_equal(ra.marginals, rb.marginals)
+
+
+def test_pair_cache_gives_the_same_floats_as_computing_each_table():
+    """Oracle: the tables computed afresh (no cache). Tables kept by content and reused in
+    another game, in the other orientation or after eviction are the same floats, so the
+    answers do not depend on which game (or thread) computed a table first; numpy's log10 of
+    an element does not depend on its position in the array (the cache's premise)."""
+    from cocogames.config import ChannelParams
+    from cocogames.game.fast import PairCache, _pair_store, _to_rss
+    rng = np.random.default_rng(0)
+    x = rng.uniform(1.0, 400.0, 5003)
+    whole = np.log10(x)
+    for start, length in [(0, 1), (3, 7), (11, 49), (100, 2401), (4000, 1003)]:
+        np.testing.assert_array_equal(np.log10(x[start:start + length].copy()),
+                                      whole[start:start + length])
+    ch = ChannelParams()
+    evalp = np.ascontiguousarray(rng.normal(0, 30, (6, 49, 3)))
+    pu, pv = np.triu_indices(6, 1)
+    fresh = _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64), 1.0), ch)
+    cache = PairCache(max_tables=8)
+    for order in (np.arange(len(pu)), np.arange(len(pu))[::-1], np.arange(len(pu))):
+        np.testing.assert_array_equal(cache.tables(evalp, pu[order], pv[order], ch),
+                                      fresh[order])
+        np.testing.assert_array_equal(cache.tables(evalp, pv[order], pu[order], ch),
+                                      fresh[order].transpose(0, 2, 1))
+    assert cache.hits > 0 and len(cache._tables) <= 8

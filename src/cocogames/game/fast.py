@@ -55,6 +55,8 @@ the locality bounds use), :class:`Neighbours` (the CSR neighbour lists), :class:
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -63,7 +65,7 @@ from numba import njit
 
 from cocogames.config.sections import ChannelParams
 
-from .horizon import TileGrid, Tiles, crop, roi_structures
+from .horizon import TileGrid, Tiles, crop_to_discs, roi_structures
 from .solver import LocalGame, SolverResult, StageSolver, StageTables
 
 __all__ = ["FastSolver", "FastStage", "solve_local"]
@@ -805,7 +807,10 @@ class FastStage:
     pair_id: np.ndarray | None = None
 
     @classmethod
-    def build(cls, tables: StageTables, share_pairs: bool = True) -> FastStage:
+    def build(cls, tables: StageTables, share_pairs: bool = True,
+              cache: PairCache | None = None) -> FastStage:
+        """The stage's shared work; ``cache`` (optional) keeps pairwise tables across builds
+        (the per-UAV tables of network information share the pairs of the same beliefs)."""
         evalp = tables.eval_positions
         use = tables.feasible.copy()
         use[:, tables.coast_action] = True
@@ -824,11 +829,67 @@ class FastStage:
             pu, pv = np.nonzero(np.triu(near, 1))
             pair_id = np.full(hops.shape, -1, dtype=np.int32)
             pair_id[pu, pv] = pair_id[pv, pu] = np.arange(len(pu), dtype=np.int32)
-            pairs = _to_rss(_pair_store(np.ascontiguousarray(evalp), pu.astype(np.int64),
-                                        pv.astype(np.int64), tables.channel.ref_distance_m),
-                            tables.channel)
+            evalp = np.ascontiguousarray(evalp)
+            if cache is not None and len(pu) <= cache.max_tables // 4:  # a local view's pairs
+                pairs = cache.tables(evalp, pu, pv, tables.channel)
+            else:
+                pairs = _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64),
+                                            tables.channel.ref_distance_m), tables.channel)
         return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells, weights, tiles,
                    tables.game.horizon_m(tables.channel), grid, pairs, pair_id)
+
+
+class PairCache:
+    """Pairwise RSS tables ``psi(e_u(a), e_v(b))`` ``[A, A]`` dBm kept by content: the key is
+    the two UAVs' evaluation points ``[A, 3]`` (their bytes) and the channel, so a table
+    serves every local game (and stage) in which the same two beliefs meet, and can never be
+    stale. Least recently used tables go beyond ``max_tables`` (19 kB each with 49 actions).
+    Thread-safe. A table comes out with the same floats whichever game computed it: distances
+    are computed element-wise and numpy's ``log10`` does not depend on an element's position
+    in its array (``tests/test_fast.py`` checks both)."""
+
+    def __init__(self, max_tables: int = 16384):
+        self.max_tables = int(max_tables)
+        self._tables: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+
+    def tables(self, evalp: np.ndarray, pu: np.ndarray, pv: np.ndarray,
+               ch: ChannelParams) -> np.ndarray:
+        """The tables of the pairs ``(pu[k], pv[k])`` of ``evalp`` ``[n, A, 3]``,
+        ``[K, A, A]`` dBm."""
+        A = evalp.shape[1]
+        out = np.empty((len(pu), A, A))
+        tag = (ch.tx_power_dbm, ch.ref_loss_db, ch.exponent, ch.ref_distance_m)
+        rows = [evalp[u].tobytes() for u in range(evalp.shape[0])]
+        keys, flip, missing = [], [], []
+        with self._lock:
+            for k in range(len(pu)):
+                a, b = rows[pu[k]], rows[pv[k]]
+                f = a > b
+                key = (tag, b, a) if f else (tag, a, b)
+                keys.append(key)
+                flip.append(f)
+                t = self._tables.get(key)
+                if t is None:
+                    missing.append(k)
+                else:
+                    self._tables.move_to_end(key)
+                    out[k] = t.T if f else t
+            self.hits += len(pu) - len(missing)
+            self.misses += len(missing)
+        if missing:
+            m = np.asarray(missing, dtype=np.int64)
+            new = _to_rss(_pair_store(evalp, np.asarray(pu, np.int64)[m],
+                                      np.asarray(pv, np.int64)[m], ch.ref_distance_m), ch)
+            out[m] = new
+            with self._lock:
+                for j, k in enumerate(missing):
+                    self._tables[keys[k]] = new[j].T.copy() if flip[k] else new[j].copy()
+                while len(self._tables) > self.max_tables:
+                    self._tables.popitem(last=False)
+        return out
 
 
 class FastSolver(StageSolver):
@@ -838,8 +899,11 @@ class FastSolver(StageSolver):
 
     name = "fast"
 
+    def __init__(self):
+        self.pair_cache = PairCache()
+
     def prepare(self, tables: StageTables) -> FastStage:
-        return FastStage.build(tables)
+        return FastStage.build(tables, cache=self.pair_cache)
 
     def solve(self, game: LocalGame, prepared: FastStage | None = None) -> SolverResult:
         if prepared is None or prepared.tables is not game.tables:
@@ -910,18 +974,10 @@ def _game_cells(stage: FastStage, own: Discs, ue_h: float) -> tuple[Cells, Tiles
     full = Cells(stage.cells, stage.weights, ue_h), stage.tiles
     if not math.isfinite(h) or stage.grid is None:
         return full
-    reach2 = h * h - (own.z - ue_h) ** 2
-    some = reach2 >= 0
-    if not some.any():  # no member reaches the ground: no cell counts
-        box = (0.0, -1.0, 0.0, -1.0)
-    else:
-        ext = np.sqrt(reach2[some]) + own.rho[some]
-        box = (float((own.x[some] - ext).min()), float((own.x[some] + ext).max()),
-               float((own.y[some] - ext).min()), float((own.y[some] + ext).max()))
-    ids, tiles = crop(stage.grid, box)
+    ids, xy, w, tiles = crop_to_discs(stage.grid, stage.cells, stage.weights, own, ue_h, h)
     if len(ids) == len(stage.cells):
         return full
-    return Cells(np.ascontiguousarray(stage.cells[ids]), stage.weights[ids], ue_h), tiles
+    return Cells(xy, w, ue_h), tiles
 
 
 def _to_rss(d, ch: ChannelParams) -> np.ndarray:

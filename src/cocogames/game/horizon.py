@@ -18,7 +18,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["TILE_CELLS", "TileGrid", "Tiles", "crop", "horizon_drops_cells", "payoff_within_horizon",
+__all__ = ["TILE_CELLS", "TileGrid", "Tiles", "crop", "crop_to_discs", "horizon_drops_cells",
+           "payoff_within_horizon",
            "roi_structures", "tile_grid", "tiles"]
 
 #: side of the classification tiles, in cells
@@ -110,6 +111,53 @@ def _crop_kernel(grid, txlo, txhi, tylo, tyhi):
             c += 1
         tptr[i + 1] = c
     return cells, tptr, ids[:nt]
+
+
+@njit(cache=True, nogil=True)
+def _crop_discs_kernel(grid, cxy, w, ox, oy, oz, rho, ue_h, hz2):
+    """:func:`crop_to_discs` in one compiled call: the box, its tiles, the cells gathered."""
+    xlo = ylo = np.inf
+    xhi = yhi = -np.inf
+    for u in range(ox.shape[0]):
+        reach2 = hz2 - (oz[u] - ue_h) ** 2
+        if reach2 >= 0.0:
+            ext = math.sqrt(reach2) + rho[u]
+            xlo = min(xlo, ox[u] - ext)
+            xhi = max(xhi, ox[u] + ext)
+            ylo = min(ylo, oy[u] - ext)
+            yhi = max(yhi, oy[u] + ext)
+    if xlo > xhi:  # no member reaches the ground
+        xlo, xhi, ylo, yhi = 0.0, -grid.size, 0.0, -grid.size
+    s = grid.size
+    ids, tptr, tid = _crop_kernel(grid, int(math.floor(xlo / s)), int(math.floor(xhi / s)),
+                                  int(math.floor(ylo / s)), int(math.floor(yhi / s)))
+    C = ids.shape[0]
+    xy = np.empty((C, 2))
+    ww = np.empty(C)
+    for c in range(C):
+        xy[c, 0] = cxy[ids[c], 0]
+        xy[c, 1] = cxy[ids[c], 1]
+        ww[c] = w[ids[c]]
+    T = tid.shape[0]
+    lo = np.empty((T, 2))
+    hi = np.empty((T, 2))
+    for t in range(T):
+        lo[t, 0] = grid.tiles.lo[tid[t], 0]
+        lo[t, 1] = grid.tiles.lo[tid[t], 1]
+        hi[t, 0] = grid.tiles.hi[tid[t], 0]
+        hi[t, 1] = grid.tiles.hi[tid[t], 1]
+    return ids, xy, ww, Tiles(tptr, np.arange(C), lo, hi)
+
+
+def crop_to_discs(grid: TileGrid, cells: np.ndarray, weights: np.ndarray, discs, ue_h: float,
+                  horizon: float):
+    """The cells of the tiles that meet the box of the horizon discs of ``discs`` (centres
+    ``x``, ``y``, heights ``z``, radii ``rho`` m: each member's candidates lie in its disc,
+    so a cell within ``horizon`` m (3D, receivers at ``ue_h``) of one of them lies within
+    ``sqrt(horizon² - dz²) + rho`` of the centre): ``(ROI cell ids [C], centres [C, 2],
+    weights [C], Tiles of the crop in local indices)``."""
+    return _crop_discs_kernel(grid, cells, weights, discs.x, discs.y, discs.z, discs.rho,
+                              float(ue_h), float(horizon) ** 2)
 
 
 def crop(grid: TileGrid, box) -> tuple[np.ndarray, Tiles]:

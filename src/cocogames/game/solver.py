@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from cocogames.config.sections import DEFAULT_CHANNEL, ChannelParams, GameParams
 from cocogames.models.dynamics import acceleration_grid, feasible_actions
@@ -258,9 +259,26 @@ def best_actions(q: np.ndarray, velocities: np.ndarray, accelerations: np.ndarra
         ties = q >= q.max(axis=1, keepdims=True) - 1e-12
     effort = np.einsum("ak,ak->a", accelerations, accelerations)
     speed = np.round(np.einsum("pak,pak->pa", velocities, velocities), 9)
-    order = np.lexsort((np.broadcast_to(effort, (P, A)), speed), axis=-1)  # per row, stable
-    first = np.argmax(np.take_along_axis(ties, order, axis=1), axis=1)
-    return order[np.arange(P), first].astype(int)
+    return _first_toward_rest(ties, speed, effort).astype(int)
+
+
+@njit(cache=True, nogil=True)
+def _first_toward_rest(ties, speed, effort):
+    """Per row of ``ties`` ``[P, A]``, the tied action of least ``speed`` ``[P, A]``, then
+    least ``effort`` ``[A]``, then lowest index (a stable sort by (speed, effort) read in
+    order)."""
+    P, A = ties.shape
+    out = np.zeros(P, dtype=np.int64)
+    for p in range(P):
+        best = -1
+        for a in range(A):
+            if not ties[p, a]:
+                continue
+            if best < 0 or speed[p, a] < speed[p, best] or (
+                    speed[p, a] == speed[p, best] and effort[a] < effort[best]):
+                best = a
+        out[p] = max(best, 0)
+    return out
 
 
 def equilibrium_diagnostics(expected: np.ndarray, feasible: np.ndarray, q: np.ndarray,
