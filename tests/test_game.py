@@ -207,21 +207,24 @@ def test_stage_game_with_no_options_is_the_scenario_default_game(small_roi):
     assert (ref.sweeps, ref.converged) == (via_solver.sweeps, via_solver.converged)
 
 
-def test_auto_horizon_is_where_rss_plus_three_sigma_meets_the_sensitivity():
-    """Oracle: hand value, d = d0 10^((T0 - L0 + 3 sigma - S) / (10 n)) = 189.28 m with the SPEC
-    channel; "none" is infinite, a number is itself; bad values are refused in one line."""
+def test_auto_horizon_is_where_rss_plus_some_sigmas_meets_the_sensitivity():
+    """Oracle: hand value, d = d0 10^((T0 - L0 + s sigma - S) / (10 n)): 451.06 m with the SPEC
+    channel and the default s = 5, 189.28 m with s = 3; "none" is infinite, a number is
+    itself; bad values are refused in one line."""
     from cocogames.config import ChannelParams, ConfigError
     assert GameParams().horizon == "auto"
-    d = 10 ** ((16.0206 - 46.6777 + 3 * np.sqrt(32.0) + 82.0) / 30.0)
-    assert GameParams().horizon_m() == pytest.approx(d, rel=1e-12)
-    assert d == pytest.approx(189.28, abs=0.01)
+    for sigmas, want in ((5.0, 451.06), (3.0, 189.28)):
+        d = 10 ** ((16.0206 - 46.6777 + sigmas * np.sqrt(32.0) + 82.0) / 30.0)
+        assert GameParams(horizon_sigmas=sigmas).horizon_m() == pytest.approx(d, rel=1e-12)
+        assert d == pytest.approx(want, abs=0.01)
     ch = ChannelParams(fading_var_db2=0.0)
     assert GameParams().horizon_m(ch) == pytest.approx(10 ** ((16.0206 - 46.6777 + 82) / 30))
     assert GameParams(horizon="none").horizon_m() == np.inf
     assert GameParams(horizon=250).horizon_m() == 250.0
-    for bad in ("far", -5.0, 0, True):
-        with pytest.raises(ConfigError, match=r"^game\.horizon: ") as err:
-            GameParams(horizon=bad)
+    for key, bad in (("horizon", "far"), ("horizon", -5.0), ("horizon", 0), ("horizon", True),
+                     ("horizon_sigmas", -1.0)):
+        with pytest.raises(ConfigError, match=rf"^game\.{key}: ") as err:
+            GameParams(**{key: bad})
         assert "\n" not in str(err.value)
 
 

@@ -239,8 +239,10 @@ class GameParams:
     its coasting action) exceeds the horizon contributes nothing to p's terms: p's coverage
     sums over the cells within the horizon only (the neighbours' RSS still enters the max
     there). "none" is the exact paper game (every cell counts); "auto" is
-    :meth:`horizon_m`'s distance at which the expected RSS plus 3 fading standard deviations
-    falls to the sensitivity (189 m with the SPEC defaults).
+    :meth:`horizon_m`'s distance at which the expected RSS plus horizon_sigmas fading standard
+    deviations falls to the sensitivity: 451 m with the SPEC channel and the default 5, chosen
+    by measurement (the paper's configurations run bit-identical to "none"; 3 sigmas, 189 m,
+    moved their per-configuration mean final RSS by up to 0.16 dB, README "Coverage horizon").
     """
 
     hop_limit: int = 3
@@ -256,6 +258,7 @@ class GameParams:
     solver: str = "fast"
     threads: int = 0
     horizon: Any = "auto"
+    horizon_sigmas: float = 5.0
 
     def __post_init__(self):
         check_fields(self, "game")
@@ -266,6 +269,8 @@ class GameParams:
             check(_finite(h) and not isinstance(h, bool) and h > 0, "game.horizon",
                   f"must be \"auto\", \"none\" or a distance > 0 m, got {h!r}")
             object.__setattr__(self, "horizon", float(h))
+        check(self.horizon_sigmas >= 0, "game.horizon_sigmas",
+              f"must be >= 0 fading standard deviations, got {self.horizon_sigmas}")
         check(self.hop_limit >= 1, "game.hop_limit", f"must be >= 1, got {self.hop_limit}")
         check(self.alpha_a >= 0, "game.alpha_a", "must be >= 0")
         check(self.alpha_b >= 0, "game.alpha_b", "must be >= 0")
@@ -283,14 +288,15 @@ class GameParams:
 
     def horizon_m(self, channel: ChannelParams | None = None) -> float:
         """The coverage horizon in metres (``inf`` for "none"): with "auto", the distance d
-        at which ``T0 - L0 - 10 n log10(d / d0) + 3 sigma_F = S`` for ``channel`` (default
-        the SPEC's), never below d0."""
+        at which ``T0 - L0 - 10 n log10(d / d0) + horizon_sigmas sigma_F = S`` for
+        ``channel`` (default the SPEC's), never below d0."""
         if self.horizon == "none":
             return math.inf
         if self.horizon != "auto":
             return float(self.horizon)
         ch = DEFAULT_CHANNEL if channel is None else channel
-        margin = ch.tx_power_dbm - ch.ref_loss_db + 3.0 * ch.fading_std_db - ch.sensitivity_dbm
+        margin = (ch.tx_power_dbm - ch.ref_loss_db + self.horizon_sigmas * ch.fading_std_db
+                  - ch.sensitivity_dbm)
         return float(ch.ref_distance_m * 10.0 ** (max(margin, 0.0) / (10.0 * ch.exponent)))
 
 
