@@ -254,7 +254,8 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, hz2):
     player as a whole is marked without visiting its cells; in the other tiles only the
     neighbours that can set the per-cell minima are read. Cells beyond player p's coverage
     horizon (``hz2``, m², ``inf`` for none; :func:`_beyond_horizon` with the
-    :class:`Candidates` ``cand``) are dropped for p (class 0)."""
+    :class:`Candidates` ``cand``) are dropped for p as class -1 (every later step reads only
+    classes 1 and 2; -1 tells them from the dominated cells, class 0)."""
     cxy, ue_h = cells.xy, cells.ue_h
     nb_ptr, nb_idx = nb.ptr, nb.idx
     P = own.x.shape[0]
@@ -274,15 +275,18 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, hz2):
             tqmin2[u], tqmax2[u] = _disc_tile_bounds(nbd, u, lx, ly, hx, hy, ue_h)
         c0, c1 = tiles.ptr[tile], tiles.ptr[tile + 1]
         for p in range(P):
-            if tmin2[p] > hz2:
-                continue  # the whole tile is beyond p's horizon
+            if tmin2[p] > hz2:  # the whole tile is beyond p's horizon
+                for i in range(c0, c1):
+                    cls[p, tiles.cells[i]] = -1
+                continue
             edge = tmax2[p] > hz2  # some cells may be beyond it: test them one by one
             s, e = nb_ptr[p], nb_ptr[p + 1]
             if s == e:
                 for i in range(c0, c1):
                     r = tiles.cells[i]
-                    if not (edge and _beyond_horizon(p, cxy[r, 0], cxy[r, 1], ue_h, own, cand,
-                                                     hz2)):
+                    if edge and _beyond_horizon(p, cxy[r, 0], cxy[r, 1], ue_h, own, cand, hz2):
+                        cls[p, r] = -1
+                    else:
                         cls[p, r] = 1
                 continue
             mdmax = np.inf
@@ -291,7 +295,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, hz2):
                 q = nb_idx[t]
                 mdmax = min(mdmax, tqmax2[q])
                 mdmin = min(mdmin, tqmin2[q])
-            if tmin2[p] >= mdmax * (1.0 + 1e-12) + _EPS_D2:
+            if tmin2[p] >= mdmax * (1.0 + 1e-12) + _EPS_D2 and not edge:
                 continue  # all dropped (cls already 0)
             if tmax2[p] * (1.0 + 1e-12) + _EPS_D2 <= mdmin and not edge:
                 for i in range(c0, c1):
@@ -308,6 +312,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, hz2):
                 x = cxy[r, 0]
                 y = cxy[r, 1]
                 if edge and _beyond_horizon(p, x, y, ue_h, own, cand, hz2):
+                    cls[p, r] = -1
                     continue
                 D = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
                 dz2 = (own.z[p] - ue_h) ** 2
@@ -598,6 +603,93 @@ def _own_distances(cls, cells, cand):
 
 
 @njit(cache=True, nogil=True)
+def _own_rows_by_side(cls, cells, cand, side):
+    """:func:`_own_distances` with a side per player: the rows of its own-only cells
+    (``side[p] == 1``) or of its dominated cells within the horizon (``side[p] == 0``, class
+    0; :func:`_own_coverage` subtracts them from the player's total)."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    evalp, feas, d0 = cand.pos, cand.feas, cand.d0
+    P, R = cls.shape
+    A = evalp.shape[1]
+    n = 0
+    for p in range(P):
+        for r in range(R):
+            if cls[p, r] == side[p]:
+                n += 1
+    d = np.empty((n, A))
+    owner = np.empty(n, dtype=np.int64)
+    cell = np.empty(n, dtype=np.int64)
+    i = 0
+    for p in range(P):
+        for r in range(R):
+            if cls[p, r] != side[p]:
+                continue
+            owner[i] = p
+            cell[i] = r
+            for a in range(A):
+                if feas[p, a]:
+                    dx = evalp[p, a, 0] - cxy[r, 0]
+                    dy = evalp[p, a, 1] - cxy[r, 1]
+                    dz = evalp[p, a, 2] - ue_h
+                    d[i, a] = max(math.sqrt(dx * dx + dy * dy + dz * dz), d0)
+                else:
+                    d[i, a] = d0
+            i += 1
+    return d, owner, cell
+
+
+@njit(cache=True, nogil=True)
+def _class_counts(cls, con):
+    """Per player: own-only cells, and dominated plus contested cells within the horizon."""
+    P, R = cls.shape
+    own = np.zeros(P, dtype=np.int64)
+    other = np.zeros(P, dtype=np.int64)
+    for p in range(P):
+        for r in range(R):
+            if cls[p, r] == 1:
+                own[p] += 1
+            elif cls[p, r] == 0:
+                other[p] += 1
+        other[p] += con.cstart[p + 1] - con.cstart[p]
+    return own, other
+
+
+@njit(cache=True, nogil=True)
+def _subtract_contested(lin, con, feas):
+    """``lin[p, a] -= sum of cw * ownv[c, a]`` over p's contested cells, feasible a."""
+    P, A = lin.shape
+    for p in range(P):
+        for c in range(con.cstart[p], con.cstart[p + 1]):
+            for a in range(A):
+                if feas[p, a]:
+                    lin[p, a] -= con.cw[c] * con.ownv[c, a]
+
+
+@njit(cache=True, nogil=True)
+def _horizon_rows(cells, tiles, own, cand, hz2):
+    """Distances (clamped to d0; d0 for infeasible actions) from the single player of
+    ``cand`` to every cell of ``cells`` within its horizon, tile by tile: ``[n, A]`` rows and
+    their cells."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    A = cand.pos.shape[1]
+    C = cxy.shape[0]
+    d = np.empty((C, A))
+    cell = np.empty(C, dtype=np.int64)
+    n = 0
+    for t in range(tiles.ptr.shape[0] - 1):
+        for k in range(tiles.ptr[t], tiles.ptr[t + 1]):
+            r = tiles.cells[k]
+            x, y = cxy[r, 0], cxy[r, 1]
+            if _beyond_horizon(0, x, y, ue_h, own, cand, hz2):
+                continue
+            cell[n] = r
+            for a in range(A):
+                d[n, a] = _dist(cand, 0, a, x, y, ue_h) if cand.feas[0, a] else cand.d0
+            n += 1
+    return d[:n], cell[:n]
+
+
+@njit(cache=True, nogil=True)
 def _weighted_rows(rss, owner, cell, w, P):
     """lin[p, a] = sum of w[cell] * rss[row, a] over p's rows."""
     A = rss.shape[1]
@@ -805,6 +897,30 @@ class FastStage:
     grid: TileGrid | None = None
     pairs: np.ndarray | None = None
     pair_id: np.ndarray | None = None
+    totals: dict | None = None
+
+    def horizon_total(self, cand: Candidates, own: Discs, p: int) -> np.ndarray:
+        """``sum_r p(r) psi(e_p(a), r)`` over the ROI cells within member p's horizon, ``[A]``
+        dBm (infeasible actions: at d0), summed tile by tile over p's own crop, so that it
+        depends on p's belief alone; kept per ROI by content (the evaluation points and
+        feasibility), shared by every local game of the stage that holds the same belief."""
+        ch, ue_h = self.tables.channel, self.tables.ue_height
+        key = (self.horizon, ue_h, ch.tx_power_dbm, ch.ref_loss_db, ch.exponent,
+               ch.ref_distance_m, cand.pos[p].tobytes(), cand.feas[p].tobytes())
+        hit = self.totals.get(key) if self.totals is not None else None
+        if hit is not None:
+            return hit
+        one = Discs(own.x[p:p + 1], own.y[p:p + 1], own.z[p:p + 1], own.rho[p:p + 1])
+        c1 = Candidates(np.ascontiguousarray(cand.pos[p:p + 1]),
+                        np.ascontiguousarray(cand.feas[p:p + 1]), cand.coast, cand.d0)
+        _, xy, w, tl = crop_to_discs(self.grid, self.cells, self.weights, one, ue_h,
+                                     self.horizon)
+        cl = Cells(xy, w, ue_h)
+        d, cell = _horizon_rows(cl, tl, one, c1, self.horizon ** 2)
+        total = _weighted_rows(_to_rss(d, ch), np.zeros(len(cell), np.int64), cell, w, 1)[0]
+        if self.totals is not None:
+            self.totals[key] = total
+        return total
 
     @classmethod
     def build(cls, tables: StageTables, share_pairs: bool = True,
@@ -820,7 +936,7 @@ class FastStage:
         centre = 0.5 * (lo + hi)
         rad = np.sqrt(np.where(use, ((xy - centre[:, None, :]) ** 2).sum(-1), 0.0).max(axis=1))
         centres = np.column_stack([centre, tables.candidates[:, 0, 2]])
-        cells, weights, tiles, grid = roi_structures(tables.roi)
+        cells, weights, tiles, grid, totals = roi_structures(tables.roi)
         pairs = pair_id = None
         if share_pairs:
             hops = tables.hop_counts
@@ -836,7 +952,7 @@ class FastStage:
                 pairs = _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64),
                                             tables.channel.ref_distance_m), tables.channel)
         return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells, weights, tiles,
-                   tables.game.horizon_m(tables.channel), grid, pairs, pair_id)
+                   tables.game.horizon_m(tables.channel), grid, pairs, pair_id, totals)
 
 
 class PairCache:
@@ -936,9 +1052,12 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
                     np.ascontiguousarray(cp[:, 2]), np.full(len(members), 1e-9))
     cls = _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, stage.horizon ** 2)
     con, mcoast = _contested(cls, cells, cand, own, nb, nbd, expected)
-    d_own, owner, cell = _own_distances(cls, cells, cand)
-    lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, cells.w, len(members))
     _to_rss(con.ownv, ch)  # in place, like every _to_rss below
+    if tiles is stage.tiles:  # the whole ROI: sum the own-only cells
+        d_own, owner, cell = _own_distances(cls, cells, cand)
+        lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, cells.w, len(members))
+    else:  # cropped to the horizon: the cheaper side per player (_own_coverage)
+        lin = _own_coverage(stage, cls, cells, cand, own, con)
     if expected:
         _to_rss(con.sval, ch)
         _sort_supports(con)
@@ -963,6 +1082,28 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     t2 = time.perf_counter()
     return StageSolver.finish(game, q, expected_payoffs, sweeps, converged, t1 - t0, t2 - t1,
                               n_contested=int(con.cstart[-1]))
+
+
+def _own_coverage(stage: FastStage, cls, cells: Cells, cand: Candidates, own: Discs,
+                  con: Contested) -> np.ndarray:
+    """``lin[p, a]``: player p's weighted own RSS over its own-only cells (class 1), ``[P, A]``
+    dBm. A player with more own-only cells than dominated and contested ones within its
+    horizon (a member at the edge of the game owns everything out to its horizon) takes its
+    total over the cells within its horizon (:meth:`FastStage.horizon_total`, once per
+    belief, shared by every game the belief is in) less the dominated (class 0) and
+    contested cells: the same sum, to rounding (its terms are summed in another order)."""
+    P = cls.shape[0]
+    n_own, n_other = _class_counts(cls, con)
+    side = np.where(n_other < n_own, 0, 1).astype(np.int8)
+    d, owner, cell = _own_rows_by_side(cls, cells, cand, side)
+    lin = _weighted_rows(_to_rss(d, stage.tables.channel), owner, cell, cells.w, P)
+    flip = np.flatnonzero(side == 0)
+    if len(flip):
+        sub = np.zeros_like(lin)
+        _subtract_contested(sub, con, cand.feas)  # sub = -(contested sums)
+        for p in flip:
+            lin[p] = stage.horizon_total(cand, own, p) - lin[p] + sub[p]
+    return lin
 
 
 def _game_cells(stage: FastStage, own: Discs, ue_h: float) -> tuple[Cells, Tiles]:

@@ -177,23 +177,25 @@ _ROI_LOCK = threading.Lock()
 
 
 def roi_structures(roi) -> tuple:
-    """``(cells [R, 2], weights [R], tiles, grid)`` of a ROI, built once per ROI object (every
-    local game of a stage, each with its own :class:`StageTables` in network mode, shares
-    them); the last few ROIs are kept."""
+    """``(cells [R, 2], weights [R], tiles, grid, totals)`` of a ROI, built once per ROI
+    object (every local game of a stage, each with its own tables in network mode, shares
+    them); ``totals`` is an empty dict for per-belief sums the games share. The last few ROIs
+    are kept."""
     with _ROI_LOCK:
         hit = _ROI_CACHE.get(id(roi))
         if hit is not None and hit[0] is roi:
             return hit[1]
     cells = np.ascontiguousarray(roi.cells, dtype=float)
     out = (cells, np.asarray(roi.weights, float), tiles(cells, TILE_CELLS * roi.cell_size),
-           tile_grid(cells, roi.cell_size))
+           tile_grid(cells, roi.cell_size), {})
     with _ROI_LOCK:
+        hit = _ROI_CACHE.get(id(roi))
+        if hit is not None and hit[0] is roi:
+            return hit[1]
         while len(_ROI_CACHE) >= 4:
             _ROI_CACHE.pop(next(iter(_ROI_CACHE)))
         _ROI_CACHE[id(roi)] = (roi, out)
     return out
-
-
 
 
 @njit(cache=True, nogil=True)
@@ -321,7 +323,7 @@ def payoff_within_horizon(pos: np.ndarray, roi, neighbours: list, alpha_a: float
     heard from adds nothing); ``[n]`` dBm, in O(sum_i |G_i| x cells within their reach)."""
     pos = np.ascontiguousarray(pos, dtype=float)
     gptr, gidx = _groups(neighbours)
-    cells, weights, _, grid = roi_structures(roi)
+    cells, weights, _, grid, _ = roi_structures(roi)
     ch = channel
     return _payoff_kernel(pos, gptr, gidx, grid, cells, weights, float(ue_height),
                           float(horizon) ** 2, float(ch.ref_distance_m),
