@@ -268,11 +268,18 @@ def test_thread_pool_gives_the_same_run():
 
 @pytest.mark.parametrize("coverage", ["expected", "fixed"])
 @pytest.mark.parametrize("horizon", ["none", 60.0, 25.0])
-def test_fast_matches_reference_with_a_coverage_horizon(coverage, horizon):
+def test_fast_matches_reference_with_a_coverage_horizon(coverage, horizon, monkeypatch):
     """Oracle: the reference path with the same horizon, mean_field(StageGame.build(...,
     horizon=...)), whose coverage sums over each player's cells within the horizon; marginals
     to 1e-9, same actions. The finite horizons drop cells (checked), so the fast path's crop
-    to the box of the members' horizon discs and its per-cell horizon test are exercised."""
+    to the box of the members' horizon discs, its per-cell horizon test and its per-belief
+    totals (a player's own cells as its total less the cells it cedes; counted) are
+    exercised."""
+    from cocogames.game import fast
+    totals = []
+    real = fast.FastStage.horizon_total
+    monkeypatch.setattr(fast.FastStage, "horizon_total",
+                        lambda self, *a: totals.append(1) or real(self, *a))
     dropped = 0
     for seed in range(12):
         pos, vel, roi, hop_counts = random_instance(seed)
@@ -286,6 +293,7 @@ def test_fast_matches_reference_with_a_coverage_horizon(coverage, horizon):
         if game.in_horizon is not None:
             dropped += int((~game.in_horizon).sum())
     assert (dropped > 0) == (horizon != "none")
+    assert (len(totals) > 0) == (horizon != "none")
 
 
 def test_a_horizon_that_drops_no_cell_gives_the_same_floats_as_none():
