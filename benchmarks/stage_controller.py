@@ -25,7 +25,13 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--horizon", default=None)
     ap.add_argument("--coverage", default=None)
+    ap.add_argument("--no-preflight", action="store_true",
+                    help="skip the simulator's memory preflight (its estimate predates the "
+                         "horizon)")
     a = ap.parse_args()
+    if a.no_preflight:
+        import cocogames.sim.simulator as simulator
+        simulator.check_fits = lambda scenario: None
     for n in a.n:
         sc = Scenario(preset="scale", swarm=SwarmParams(n_uavs=n))
         game = dataclasses.replace(sc.game, threads=a.threads)

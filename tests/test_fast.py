@@ -336,4 +336,4 @@ def test_pair_cache_gives_the_same_floats_as_computing_each_table():
                                       fresh[order])
         np.testing.assert_array_equal(cache.tables(evalp, pv[order], pu[order], ch),
                                       fresh[order].transpose(0, 2, 1))
-    assert cache.hits > 0 and len(cache._tables) <= 8
+    assert cache.hits > 0 and len(cache._slot) <= 8

@@ -56,7 +56,6 @@ from __future__ import annotations
 
 import math
 import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -956,55 +955,92 @@ class FastStage:
 
 
 class PairCache:
-    """Pairwise RSS tables ``psi(e_u(a), e_v(b))`` ``[A, A]`` dBm kept by content: the key is
-    the two UAVs' evaluation points ``[A, 3]`` (their bytes) and the channel, so a table
-    serves every local game (and stage) in which the same two beliefs meet, and can never be
-    stale. Least recently used tables go beyond ``max_tables`` (19 kB each with 49 actions).
-    Thread-safe. A table comes out with the same floats whichever game computed it: distances
-    are computed element-wise and numpy's ``log10`` does not depend on an element's position
-    in its array (``tests/test_fast.py`` checks both)."""
+    """Pairwise RSS tables ``psi(e_u(a), e_v(b))`` ``[A, A]`` dBm kept by content: a table is
+    found by the two UAVs' evaluation points ``[A, 3]`` (their bytes, each given a number on
+    first sight) and the channel, so it serves every local game (and stage) in which the same
+    two beliefs meet, and can never be stale. Tables live in one preallocated store of
+    ``max_tables`` slots (19 kB each with 49 actions; pages are touched only when used),
+    reused first in, first out. Thread-safe. A table comes out with the same floats whichever
+    game computed it: distances are computed element-wise, the transpose is exact, and
+    numpy's ``log10`` does not depend on an element's position in its array
+    (``tests/test_fast.py`` checks both)."""
 
     def __init__(self, max_tables: int = 16384):
         self.max_tables = int(max_tables)
-        self._tables: OrderedDict = OrderedDict()
         self._lock = threading.Lock()
+        self._ids: dict = {}
+        self._slot: dict = {}
+        self._owner: list = [None] * self.max_tables
+        self._store: np.ndarray | None = None
+        self._next = 0
         self.hits = 0
         self.misses = 0
+
+    def _reset(self, A: int) -> None:
+        self._ids.clear()
+        self._slot.clear()
+        self._owner = [None] * self.max_tables
+        self._store = np.empty((self.max_tables, A, A))
+        self._next = 0
 
     def tables(self, evalp: np.ndarray, pu: np.ndarray, pv: np.ndarray,
                ch: ChannelParams) -> np.ndarray:
         """The tables of the pairs ``(pu[k], pv[k])`` of ``evalp`` ``[n, A, 3]``,
         ``[K, A, A]`` dBm."""
         A = evalp.shape[1]
-        out = np.empty((len(pu), A, A))
+        K = len(pu)
         tag = (ch.tx_power_dbm, ch.ref_loss_db, ch.exponent, ch.ref_distance_m)
-        rows = [evalp[u].tobytes() for u in range(evalp.shape[0])]
-        keys, flip, missing = [], [], []
+        rows = [(tag, evalp[u].tobytes()) for u in range(evalp.shape[0])]
+        slots = np.empty(K, dtype=np.int64)
+        flip = np.zeros(K, dtype=bool)
+        missing = []
         with self._lock:
-            for k in range(len(pu)):
-                a, b = rows[pu[k]], rows[pv[k]]
+            if self._store is None or self._store.shape[1] != A or \
+                    len(self._ids) > 4 * self.max_tables:
+                self._reset(A)
+            ids = []
+            for row in rows:
+                i = self._ids.get(row)
+                if i is None:
+                    i = self._ids[row] = len(self._ids)
+                ids.append(i)
+            for k in range(K):
+                a, b = ids[pu[k]], ids[pv[k]]
                 f = a > b
-                key = (tag, b, a) if f else (tag, a, b)
-                keys.append(key)
-                flip.append(f)
-                t = self._tables.get(key)
+                flip[k] = f
+                t = self._slot.get((b, a) if f else (a, b))
                 if t is None:
                     missing.append(k)
+                    slots[k] = -1
                 else:
-                    self._tables.move_to_end(key)
-                    out[k] = t.T if f else t
-            self.hits += len(pu) - len(missing)
+                    slots[k] = t
+            out = self._store[np.maximum(slots, 0)]
+            self.hits += K - len(missing)
             self.misses += len(missing)
         if missing:
             m = np.asarray(missing, dtype=np.int64)
-            new = _to_rss(_pair_store(evalp, np.asarray(pu, np.int64)[m],
-                                      np.asarray(pv, np.int64)[m], ch.ref_distance_m), ch)
-            out[m] = new
+            out[m] = _to_rss(_pair_store(evalp, np.asarray(pu, np.int64)[m],
+                                         np.asarray(pv, np.int64)[m], ch.ref_distance_m), ch)
+        hit = slots >= 0
+        if hit.any():
+            h = flip & hit
+            out[h] = out[h].transpose(0, 2, 1)
+        if missing:
             with self._lock:
-                for j, k in enumerate(missing):
-                    self._tables[keys[k]] = new[j].T.copy() if flip[k] else new[j].copy()
-                while len(self._tables) > self.max_tables:
-                    self._tables.popitem(last=False)
+                if self._store is not None and self._store.shape[1] == A:
+                    for k in missing:
+                        a, b = ids[pu[k]], ids[pv[k]]
+                        key = (b, a) if a > b else (a, b)
+                        if key in self._slot:
+                            continue
+                        s = self._next
+                        self._next = (s + 1) % self.max_tables
+                        old = self._owner[s]
+                        if old is not None:
+                            self._slot.pop(old, None)
+                        self._owner[s] = key
+                        self._slot[key] = s
+                        self._store[s] = out[k].T if a > b else out[k]
         return out
 
 
