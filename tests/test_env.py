@@ -159,9 +159,10 @@ def test_reset_seeds_and_unseeded_resets_move_on():
 def test_a_deaf_channel_leaves_every_neighbour_slot_masked():
     """Oracle: hand value: with the sensitivity at +100 dBm no message is ever heard, so no UAV
     holds a belief: every neighbour slot of every UAV is masked, its position, age and hops
-    zero, at every step; the UAV still knows its own state (it moves)."""
+    zero, at every step; the UAV still knows its own state (it moves). The coverage horizon is
+    off: its "auto" distance follows the sensitivity (d0 here, where no UE hears any UAV)."""
     env = parallel_env(information="network", channel=ChannelParams(sensitivity_dbm=100.0),
-                       duration=5.0)
+                       duration=5.0, game__horizon="none")
     obs, infos = env.reset()
     seen = [obs]
     while env.agents:
