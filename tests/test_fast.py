@@ -264,3 +264,76 @@ def test_thread_pool_gives_the_same_run():
     one = simulate(sc.replace(game__threads=1))
     two = simulate(sc.replace(game__threads=2))
     pd.testing.assert_frame_equal(one.trajectory, two.trajectory)
+
+
+@pytest.mark.parametrize("coverage", ["expected", "fixed"])
+@pytest.mark.parametrize("horizon", ["none", 60.0, 25.0])
+def test_fast_matches_reference_with_a_coverage_horizon(coverage, horizon, monkeypatch):
+    """Oracle: the reference path with the same horizon, mean_field(StageGame.build(...,
+    horizon=...)), whose coverage sums over each player's cells within the horizon; marginals
+    to 1e-9, same actions. The finite horizons drop cells (checked), so the fast path's crop
+    to the box of the members' horizon discs, its per-cell horizon test and its per-belief
+    totals (a player's own cells as its total less the cells it cedes; counted) are
+    exercised."""
+    from cocogames.game import fast
+    totals = []
+    real = fast.FastStage.horizon_total
+    monkeypatch.setattr(fast.FastStage, "horizon_total",
+                        lambda self, *a: totals.append(1) or real(self, *a))
+    dropped = 0
+    for seed in range(12):
+        pos, vel, roi, hop_counts = random_instance(seed)
+        game = StageGame.build(pos, vel, roi, hop_counts, coverage, settle="braking",
+                               horizon=horizon)
+        ref = mean_field(game, rest_tolerance=0.0)
+        params = GameParams(coverage=coverage, settle="braking", rest_tolerance_db=0.0,
+                            horizon=horizon)
+        fast = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), params)
+        assert_same(ref, fast)
+        if game.in_horizon is not None:
+            dropped += int((~game.in_horizon).sum())
+    assert (dropped > 0) == (horizon != "none")
+    assert (len(totals) > 0) == (horizon != "none")
+
+
+def test_a_horizon_that_drops_no_cell_gives_the_same_floats_as_none():
+    """Oracle: the run without a horizon. A horizon beyond every cell changes nothing, bit for
+    bit: marginals, actions and diagnostics of both solvers."""
+    for seed in range(6):
+        pos, vel, roi, hop_counts = random_instance(seed)
+        for coverage in ("expected", "fixed"):
+            far, none = (GameParams(coverage=coverage, horizon=h) for h in (1e5, "none"))
+            a = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), far)
+            b = solve_fast(pos, vel, roi, hop_counts, np.arange(len(pos)), none)
+            np.testing.assert_array_equal(a.marginals, b.marginals)
+            np.testing.assert_array_equal(a.actions, b.actions)
+            assert (a.residual, a.best_response_gap) == (b.residual, b.best_response_gap)
+            ra, rb = (mean_field(StageGame.build(pos, vel, roi, hop_counts, coverage,
+                                                 horizon=h)) for h in (1e5, "none"))
+            np.testing.assert_array_equal(ra.marginals, rb.marginals)
+
+
+def test_pair_cache_gives_the_same_floats_as_computing_each_table():
+    """Oracle: the tables computed afresh (no cache). Tables kept by content and reused in
+    another game, in the other orientation or after eviction are the same floats, so the
+    answers do not depend on which game (or thread) computed a table first; numpy's log10 of
+    an element does not depend on its position in the array (the cache's premise)."""
+    from cocogames.config import ChannelParams
+    from cocogames.game.fast import PairCache, _pair_store, _to_rss
+    rng = np.random.default_rng(0)
+    x = rng.uniform(1.0, 400.0, 5003)
+    whole = np.log10(x)
+    for start, length in [(0, 1), (3, 7), (11, 49), (100, 2401), (4000, 1003)]:
+        np.testing.assert_array_equal(np.log10(x[start:start + length].copy()),
+                                      whole[start:start + length])
+    ch = ChannelParams()
+    evalp = np.ascontiguousarray(rng.normal(0, 30, (6, 49, 3)))
+    pu, pv = np.triu_indices(6, 1)
+    fresh = _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64), 1.0), ch)
+    cache = PairCache(max_tables=8)
+    for order in (np.arange(len(pu)), np.arange(len(pu))[::-1], np.arange(len(pu))):
+        np.testing.assert_array_equal(cache.tables(evalp, pu[order], pv[order], ch),
+                                      fresh[order])
+        np.testing.assert_array_equal(cache.tables(evalp, pv[order], pu[order], ch),
+                                      fresh[order].transpose(0, 2, 1))
+    assert cache.hits > 0 and len(cache._slot) <= 8

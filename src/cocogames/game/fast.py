@@ -22,7 +22,15 @@ the tests) by three exact reductions:
    are left out of the supports.
 3. **Sharing.** Predictions, braking points, feasibility, candidate discs and (given the hop
    matrix) the pairwise RSS tables of every UAV pair within k hops are computed once per stage
-   (:class:`FastStage`) and shared by all local games that contain them.
+   (:class:`FastStage`) and shared by all local games that contain them; the ROI's cells,
+   weights and tiles once per ROI (:func:`~cocogames.game.horizon.roi_structures`), also
+   across the per-UAV tables of network information.
+4. **The coverage horizon** (``[game] horizon``, :mod:`cocogames.game.horizon`). A cell
+   beyond player p's horizon is dropped for p (class 0, as the reference drops it from p's
+   sum), and each game reads only the tiles that meet the box of its members' horizon discs,
+   found by index ranges on the global tile grid, so a game costs O(cells within reach), not
+   O(R). A crop that keeps every cell is the whole ROI: with no cell beyond any horizon the
+   game is computed exactly as without one.
 
 Constants dropped in (1) shift ``E[M_i]`` by an amount independent of ``a``; the marginals,
 the executed actions, the residual and the best-response gap of SPEC §6 are invariant to such
@@ -47,6 +55,7 @@ the locality bounds use), :class:`Neighbours` (the CSR neighbour lists), :class:
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -55,12 +64,11 @@ from numba import njit
 
 from cocogames.config.sections import ChannelParams
 
+from .horizon import TileGrid, Tiles, crop_to_discs, roi_structures
 from .solver import LocalGame, SolverResult, StageSolver, StageTables
 
 __all__ = ["FastSolver", "FastStage", "solve_local"]
 
-#: side of the classification tiles, in cells
-TILE_CELLS = 4
 _EPS_D2 = 1e-9  # m², safety margin on squared-distance comparisons (about 1e-10 dB)
 
 
@@ -70,15 +78,6 @@ class Cells(NamedTuple):
     xy: np.ndarray  #: ``[R, 2]`` m, the cell centres (C-contiguous)
     w: np.ndarray  #: ``[R]``, the cell weights p(r)
     ue_h: float  #: m, the receivers' (UEs') height
-
-
-class Tiles(NamedTuple):
-    """The cells grouped into square tiles (:func:`_tiles`), in CSR form."""
-
-    ptr: np.ndarray  #: ``[T + 1]`` int64, tile t's cells are ``cells[ptr[t]:ptr[t + 1]]``
-    cells: np.ndarray  #: ``[R]`` int64, cell indices, grouped by tile
-    lo: np.ndarray  #: ``[T, 2]`` m, the lower corner of each tile's bounding box of centres
-    hi: np.ndarray  #: ``[T, 2]`` m, its upper corner
 
 
 class Candidates(NamedTuple):
@@ -224,13 +223,38 @@ def _disc_tile_bounds(d, u, lx, ly, hx, hy, ue_h):
     return lo * lo + dz2, hi * hi + dz2
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _beyond_horizon(p, x, y, ue_h, own, cand, hz2):
+    """Whether the cell (x, y) is farther than the horizon (``hz2``, m²) from every one of
+    player p's candidate points (feasible and coasting), 3D: the disc bounds first, then the
+    exact distances (the reference's test, :meth:`StageGame.build`)."""
+    D = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
+    dz2 = (own.z[p] - ue_h) ** 2
+    lo = max(D - own.rho[p], 0.0)
+    if lo * lo + dz2 > hz2:
+        return True
+    if (D + own.rho[p]) ** 2 + dz2 <= hz2:
+        return False
+    for a in range(cand.pos.shape[1]):
+        if cand.feas[p, a] or a == cand.coast:
+            dx = cand.pos[p, a, 0] - x
+            dy = cand.pos[p, a, 1] - y
+            dz = cand.pos[p, a, 2] - ue_h
+            if dx * dx + dy * dy + dz * dz <= hz2:
+                return False
+    return True
+
+
 @njit(cache=True, nogil=True)
-def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
+def _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, hz2):
     """:func:`_classify_kernel` with a first pass over square tiles of cells (``tiles``), and
     separate discs for the members as neighbours (``nbd``, which in ``fixed`` mode shrink to
     their coasting points): a tile whose bounding rectangle is dropped (or own only) for a
     player as a whole is marked without visiting its cells; in the other tiles only the
-    neighbours that can set the per-cell minima are read."""
+    neighbours that can set the per-cell minima are read. Cells beyond player p's coverage
+    horizon (``hz2``, m², ``inf`` for none; :func:`_beyond_horizon` with the
+    :class:`Candidates` ``cand``) are dropped for p as class -1 (every later step reads only
+    classes 1 and 2; -1 tells them from the dominated cells, class 0)."""
     cxy, ue_h = cells.xy, cells.ue_h
     nb_ptr, nb_idx = nb.ptr, nb.idx
     P = own.x.shape[0]
@@ -241,7 +265,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
     tmax2 = np.empty(P)
     tqmin2 = np.empty(P)
     tqmax2 = np.empty(P)
-    cand = np.empty(P, dtype=np.int64)
+    cnd = np.empty(P, dtype=np.int64)
     for tile in range(T):
         lx, ly = tiles.lo[tile, 0], tiles.lo[tile, 1]
         hx, hy = tiles.hi[tile, 0], tiles.hi[tile, 1]
@@ -250,10 +274,19 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
             tqmin2[u], tqmax2[u] = _disc_tile_bounds(nbd, u, lx, ly, hx, hy, ue_h)
         c0, c1 = tiles.ptr[tile], tiles.ptr[tile + 1]
         for p in range(P):
+            if tmin2[p] > hz2:  # the whole tile is beyond p's horizon
+                for i in range(c0, c1):
+                    cls[p, tiles.cells[i]] = -1
+                continue
+            edge = tmax2[p] > hz2  # some cells may be beyond it: test them one by one
             s, e = nb_ptr[p], nb_ptr[p + 1]
             if s == e:
                 for i in range(c0, c1):
-                    cls[p, tiles.cells[i]] = 1
+                    r = tiles.cells[i]
+                    if edge and _beyond_horizon(p, cxy[r, 0], cxy[r, 1], ue_h, own, cand, hz2):
+                        cls[p, r] = -1
+                    else:
+                        cls[p, r] = 1
                 continue
             mdmax = np.inf
             mdmin = np.inf
@@ -261,9 +294,9 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
                 q = nb_idx[t]
                 mdmax = min(mdmax, tqmax2[q])
                 mdmin = min(mdmin, tqmin2[q])
-            if tmin2[p] >= mdmax * (1.0 + 1e-12) + _EPS_D2:
+            if tmin2[p] >= mdmax * (1.0 + 1e-12) + _EPS_D2 and not edge:
                 continue  # all dropped (cls already 0)
-            if tmax2[p] * (1.0 + 1e-12) + _EPS_D2 <= mdmin:
+            if tmax2[p] * (1.0 + 1e-12) + _EPS_D2 <= mdmin and not edge:
                 for i in range(c0, c1):
                     cls[p, tiles.cells[i]] = 1
                 continue
@@ -271,12 +304,15 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
             for t in range(s, e):
                 q = nb_idx[t]
                 if tqmin2[q] <= mdmax * (1.0 + 1e-12) + _EPS_D2:
-                    cand[nc] = q
+                    cnd[nc] = q
                     nc += 1
             for i in range(c0, c1):
                 r = tiles.cells[i]
                 x = cxy[r, 0]
                 y = cxy[r, 1]
+                if edge and _beyond_horizon(p, x, y, ue_h, own, cand, hz2):
+                    cls[p, r] = -1
+                    continue
                 D = math.sqrt((x - own.x[p]) ** 2 + (y - own.y[p]) ** 2)
                 dz2 = (own.z[p] - ue_h) ** 2
                 lo = max(D - own.rho[p], 0.0)
@@ -285,7 +321,7 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
                 min_dmax = np.inf
                 min_dmin = np.inf
                 for j in range(nc):
-                    q = cand[j]
+                    q = cnd[j]
                     Dq = math.sqrt((x - nbd.x[q]) ** 2 + (y - nbd.y[q]) ** 2)
                     dzq = (nbd.z[q] - ue_h) ** 2
                     lq = max(Dq - nbd.rho[q], 0.0)
@@ -301,27 +337,16 @@ def _classify_tiled_kernel(cells, tiles, own, nb, nbd):
 
 
 def _classify_tiled(cxy, tile_ptr, tile_cells, tile_lo, tile_hi, ue_h, ox, oy, oz, rho,
-                    nb_ptr, nb_idx, qx, qy, qz, qrho):
+                    nb_ptr, nb_idx, qx, qy, qz, qrho, cand=None, horizon=math.inf):
     """:func:`_classify_tiled_kernel` called with plain arrays (``q*``: the neighbours'
-    discs); ``_classify_tiled(cells, *stage.tiles, ...)`` unpacks a :class:`Tiles`."""
+    discs; ``cand``: the :class:`Candidates`, read only with a finite ``horizon`` m);
+    ``_classify_tiled(cells, *stage.tiles, ...)`` unpacks a :class:`Tiles`."""
+    if cand is None:
+        cand = Candidates(np.zeros((len(ox), 1, 3)), np.ones((len(ox), 1), bool), 0, 1.0)
     return _classify_tiled_kernel(Cells(cxy, np.zeros(cxy.shape[0]), float(ue_h)),
                                   Tiles(tile_ptr, tile_cells, tile_lo, tile_hi),
                                   Discs(ox, oy, oz, rho), Neighbours(nb_ptr, nb_idx),
-                                  Discs(qx, qy, qz, qrho))
-
-
-def _tiles(cells: np.ndarray, size: float) -> Tiles:
-    """Group cell centres into square tiles of side ``size`` m: CSR pointers, cell indices,
-    and each tile's bounding rectangle of centres."""
-    key = np.floor(cells / size).astype(np.int64)
-    key = (key[:, 0] - key[:, 0].min()) * (key[:, 1].max() - key[:, 1].min() + 1) \
-        + (key[:, 1] - key[:, 1].min())
-    order = np.argsort(key, kind="stable")
-    uniq, start = np.unique(key[order], return_index=True)
-    ptr = np.append(start, len(order)).astype(np.int64)
-    lo = np.minimum.reduceat(cells[order], start, axis=0)
-    hi = np.maximum.reduceat(cells[order], start, axis=0)
-    return Tiles(ptr, order.astype(np.int64), np.ascontiguousarray(lo), np.ascontiguousarray(hi))
+                                  Discs(qx, qy, qz, qrho), cand, float(horizon) ** 2)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -577,6 +602,93 @@ def _own_distances(cls, cells, cand):
 
 
 @njit(cache=True, nogil=True)
+def _own_rows_by_side(cls, cells, cand, side):
+    """:func:`_own_distances` with a side per player: the rows of its own-only cells
+    (``side[p] == 1``) or of its dominated cells within the horizon (``side[p] == 0``, class
+    0; :func:`_own_coverage` subtracts them from the player's total)."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    evalp, feas, d0 = cand.pos, cand.feas, cand.d0
+    P, R = cls.shape
+    A = evalp.shape[1]
+    n = 0
+    for p in range(P):
+        for r in range(R):
+            if cls[p, r] == side[p]:
+                n += 1
+    d = np.empty((n, A))
+    owner = np.empty(n, dtype=np.int64)
+    cell = np.empty(n, dtype=np.int64)
+    i = 0
+    for p in range(P):
+        for r in range(R):
+            if cls[p, r] != side[p]:
+                continue
+            owner[i] = p
+            cell[i] = r
+            for a in range(A):
+                if feas[p, a]:
+                    dx = evalp[p, a, 0] - cxy[r, 0]
+                    dy = evalp[p, a, 1] - cxy[r, 1]
+                    dz = evalp[p, a, 2] - ue_h
+                    d[i, a] = max(math.sqrt(dx * dx + dy * dy + dz * dz), d0)
+                else:
+                    d[i, a] = d0
+            i += 1
+    return d, owner, cell
+
+
+@njit(cache=True, nogil=True)
+def _class_counts(cls, con):
+    """Per player: own-only cells, and dominated plus contested cells within the horizon."""
+    P, R = cls.shape
+    own = np.zeros(P, dtype=np.int64)
+    other = np.zeros(P, dtype=np.int64)
+    for p in range(P):
+        for r in range(R):
+            if cls[p, r] == 1:
+                own[p] += 1
+            elif cls[p, r] == 0:
+                other[p] += 1
+        other[p] += con.cstart[p + 1] - con.cstart[p]
+    return own, other
+
+
+@njit(cache=True, nogil=True)
+def _subtract_contested(lin, con, feas):
+    """``lin[p, a] -= sum of cw * ownv[c, a]`` over p's contested cells, feasible a."""
+    P, A = lin.shape
+    for p in range(P):
+        for c in range(con.cstart[p], con.cstart[p + 1]):
+            for a in range(A):
+                if feas[p, a]:
+                    lin[p, a] -= con.cw[c] * con.ownv[c, a]
+
+
+@njit(cache=True, nogil=True)
+def _horizon_rows(cells, tiles, own, cand, hz2):
+    """Distances (clamped to d0; d0 for infeasible actions) from the single player of
+    ``cand`` to every cell of ``cells`` within its horizon, tile by tile: ``[n, A]`` rows and
+    their cells."""
+    cxy, ue_h = cells.xy, cells.ue_h
+    A = cand.pos.shape[1]
+    C = cxy.shape[0]
+    d = np.empty((C, A))
+    cell = np.empty(C, dtype=np.int64)
+    n = 0
+    for t in range(tiles.ptr.shape[0] - 1):
+        for k in range(tiles.ptr[t], tiles.ptr[t + 1]):
+            r = tiles.cells[k]
+            x, y = cxy[r, 0], cxy[r, 1]
+            if _beyond_horizon(0, x, y, ue_h, own, cand, hz2):
+                continue
+            cell[n] = r
+            for a in range(A):
+                d[n, a] = _dist(cand, 0, a, x, y, ue_h) if cand.feas[0, a] else cand.d0
+            n += 1
+    return d[:n], cell[:n]
+
+
+@njit(cache=True, nogil=True)
 def _weighted_rows(rss, owner, cell, w, P):
     """lin[p, a] = sum of w[cell] * rss[row, a] over p's rows."""
     A = rss.shape[1]
@@ -765,7 +877,10 @@ class FastStage:
     centres, radii : ``[n, 3]`` m, ``[n]`` m: a horizontal disc around each UAV's evaluated
         candidates (feasible ones and the coasting one), for the locality bounds
     cells : ``[R, 2]`` m, contiguous; weights : ``[R]``
-    tiles : Tiles, the cells grouped into square tiles (:func:`_tiles`)
+    tiles : Tiles, the cells grouped into square tiles (:func:`~cocogames.game.horizon.tiles`)
+    horizon : m, the coverage horizon (``inf``: none), ``tables.game.horizon_m``
+    grid : TileGrid, the cells on the global tile grid, to crop each game's cells to the box
+        its members' horizons reach (:func:`~cocogames.game.horizon.crop`)
     pairs, pair_id : the pairwise RSS tables ``[U, A, A]`` dBm of every UAV pair within the
         hop limit (either way) and the id of each ordered pair's table (``-1``: none); a pair
         sits in ~|N_i| local games, so its table is computed once here
@@ -777,11 +892,40 @@ class FastStage:
     cells: np.ndarray
     weights: np.ndarray
     tiles: Tiles
+    horizon: float = math.inf
+    grid: TileGrid | None = None
     pairs: np.ndarray | None = None
     pair_id: np.ndarray | None = None
+    totals: dict | None = None
+
+    def horizon_total(self, cand: Candidates, own: Discs, p: int) -> np.ndarray:
+        """``sum_r p(r) psi(e_p(a), r)`` over the ROI cells within member p's horizon, ``[A]``
+        dBm (infeasible actions: at d0), summed tile by tile over p's own crop, so that it
+        depends on p's belief alone; kept per ROI by content (the evaluation points and
+        feasibility), shared by every local game of the stage that holds the same belief."""
+        ch, ue_h = self.tables.channel, self.tables.ue_height
+        key = (self.horizon, ue_h, ch.tx_power_dbm, ch.ref_loss_db, ch.exponent,
+               ch.ref_distance_m, cand.pos[p].tobytes(), cand.feas[p].tobytes())
+        hit = self.totals.get(key) if self.totals is not None else None
+        if hit is not None:
+            return hit
+        one = Discs(own.x[p:p + 1], own.y[p:p + 1], own.z[p:p + 1], own.rho[p:p + 1])
+        c1 = Candidates(np.ascontiguousarray(cand.pos[p:p + 1]),
+                        np.ascontiguousarray(cand.feas[p:p + 1]), cand.coast, cand.d0)
+        _, xy, w, tl = crop_to_discs(self.grid, self.cells, self.weights, one, ue_h,
+                                     self.horizon)
+        cl = Cells(xy, w, ue_h)
+        d, cell = _horizon_rows(cl, tl, one, c1, self.horizon ** 2)
+        total = _weighted_rows(_to_rss(d, ch), np.zeros(len(cell), np.int64), cell, w, 1)[0]
+        if self.totals is not None:
+            self.totals[key] = total
+        return total
 
     @classmethod
-    def build(cls, tables: StageTables, share_pairs: bool = True) -> FastStage:
+    def build(cls, tables: StageTables, share_pairs: bool = True,
+              cache: PairCache | None = None) -> FastStage:
+        """The stage's shared work; ``cache`` (optional) keeps pairwise tables across builds
+        (the per-UAV tables of network information share the pairs of the same beliefs)."""
         evalp = tables.eval_positions
         use = tables.feasible.copy()
         use[:, tables.coast_action] = True
@@ -791,8 +935,7 @@ class FastStage:
         centre = 0.5 * (lo + hi)
         rad = np.sqrt(np.where(use, ((xy - centre[:, None, :]) ** 2).sum(-1), 0.0).max(axis=1))
         centres = np.column_stack([centre, tables.candidates[:, 0, 2]])
-        roi = tables.roi
-        cells = np.ascontiguousarray(roi.cells, dtype=float)
+        cells, weights, tiles, grid, totals = roi_structures(tables.roi)
         pairs = pair_id = None
         if share_pairs:
             hops = tables.hop_counts
@@ -801,12 +944,104 @@ class FastStage:
             pu, pv = np.nonzero(np.triu(near, 1))
             pair_id = np.full(hops.shape, -1, dtype=np.int32)
             pair_id[pu, pv] = pair_id[pv, pu] = np.arange(len(pu), dtype=np.int32)
-            pairs = _to_rss(_pair_store(np.ascontiguousarray(evalp), pu.astype(np.int64),
-                                        pv.astype(np.int64), tables.channel.ref_distance_m),
-                            tables.channel)
-        return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells,
-                   np.asarray(roi.weights, float), _tiles(cells, TILE_CELLS * roi.cell_size),
-                   pairs, pair_id)
+            evalp = np.ascontiguousarray(evalp)
+            if cache is not None and len(pu) <= cache.max_tables // 4:  # a local view's pairs
+                pairs = cache.tables(evalp, pu, pv, tables.channel)
+            else:
+                pairs = _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64),
+                                            tables.channel.ref_distance_m), tables.channel)
+        return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells, weights, tiles,
+                   tables.game.horizon_m(tables.channel), grid, pairs, pair_id, totals)
+
+
+class PairCache:
+    """Pairwise RSS tables ``psi(e_u(a), e_v(b))`` ``[A, A]`` dBm kept by content: a table is
+    found by the two UAVs' evaluation points ``[A, 3]`` (their bytes, each given a number on
+    first sight) and the channel, so it serves every local game (and stage) in which the same
+    two beliefs meet, and can never be stale. Tables live in one preallocated store of
+    ``max_tables`` slots (19 kB each with 49 actions; pages are touched only when used),
+    reused first in, first out. Thread-safe. A table comes out with the same floats whichever
+    game computed it: distances are computed element-wise, the transpose is exact, and
+    numpy's ``log10`` does not depend on an element's position in its array
+    (``tests/test_fast.py`` checks both)."""
+
+    def __init__(self, max_tables: int = 16384):
+        self.max_tables = int(max_tables)
+        self._lock = threading.Lock()
+        self._ids: dict = {}
+        self._slot: dict = {}
+        self._owner: list = [None] * self.max_tables
+        self._store: np.ndarray | None = None
+        self._next = 0
+        self.hits = 0
+        self.misses = 0
+
+    def _reset(self, A: int) -> None:
+        self._ids.clear()
+        self._slot.clear()
+        self._owner = [None] * self.max_tables
+        self._store = np.empty((self.max_tables, A, A))
+        self._next = 0
+
+    def tables(self, evalp: np.ndarray, pu: np.ndarray, pv: np.ndarray,
+               ch: ChannelParams) -> np.ndarray:
+        """The tables of the pairs ``(pu[k], pv[k])`` of ``evalp`` ``[n, A, 3]``,
+        ``[K, A, A]`` dBm."""
+        A = evalp.shape[1]
+        K = len(pu)
+        tag = (ch.tx_power_dbm, ch.ref_loss_db, ch.exponent, ch.ref_distance_m)
+        rows = [(tag, evalp[u].tobytes()) for u in range(evalp.shape[0])]
+        slots = np.empty(K, dtype=np.int64)
+        flip = np.zeros(K, dtype=bool)
+        missing = []
+        with self._lock:
+            if self._store is None or self._store.shape[1] != A or \
+                    len(self._ids) > 4 * self.max_tables:
+                self._reset(A)
+            ids = []
+            for row in rows:
+                i = self._ids.get(row)
+                if i is None:
+                    i = self._ids[row] = len(self._ids)
+                ids.append(i)
+            for k in range(K):
+                a, b = ids[pu[k]], ids[pv[k]]
+                f = a > b
+                flip[k] = f
+                t = self._slot.get((b, a) if f else (a, b))
+                if t is None:
+                    missing.append(k)
+                    slots[k] = -1
+                else:
+                    slots[k] = t
+            out = self._store[np.maximum(slots, 0)]
+            self.hits += K - len(missing)
+            self.misses += len(missing)
+        if missing:
+            m = np.asarray(missing, dtype=np.int64)
+            out[m] = _to_rss(_pair_store(evalp, np.asarray(pu, np.int64)[m],
+                                         np.asarray(pv, np.int64)[m], ch.ref_distance_m), ch)
+        hit = slots >= 0
+        if hit.any():
+            h = flip & hit
+            out[h] = out[h].transpose(0, 2, 1)
+        if missing:
+            with self._lock:
+                if self._store is not None and self._store.shape[1] == A:
+                    for k in missing:
+                        a, b = ids[pu[k]], ids[pv[k]]
+                        key = (b, a) if a > b else (a, b)
+                        if key in self._slot:
+                            continue
+                        s = self._next
+                        self._next = (s + 1) % self.max_tables
+                        old = self._owner[s]
+                        if old is not None:
+                            self._slot.pop(old, None)
+                        self._owner[s] = key
+                        self._slot[key] = s
+                        self._store[s] = out[k].T if a > b else out[k]
+        return out
 
 
 class FastSolver(StageSolver):
@@ -816,8 +1051,11 @@ class FastSolver(StageSolver):
 
     name = "fast"
 
+    def __init__(self):
+        self.pair_cache = PairCache()
+
     def prepare(self, tables: StageTables) -> FastStage:
-        return FastStage.build(tables)
+        return FastStage.build(tables, cache=self.pair_cache)
 
     def solve(self, game: LocalGame, prepared: FastStage | None = None) -> SolverResult:
         if prepared is None or prepared.tables is not game.tables:
@@ -840,7 +1078,7 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     cen = stage.centres[members]
     own = Discs(np.ascontiguousarray(cen[:, 0]), np.ascontiguousarray(cen[:, 1]),
                 np.ascontiguousarray(cen[:, 2]), np.ascontiguousarray(stage.radii[members]))
-    cells = Cells(stage.cells, stage.weights, tables.ue_height)
+    cells, tiles = _game_cells(stage, own, tables.ue_height)
     expected = params.coverage == "expected"
     if expected:  # as a neighbour, a member is its disc of candidates ...
         nbd = own
@@ -848,11 +1086,14 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
         cp = cand.pos[:, tables.coast_action, :]
         nbd = Discs(np.ascontiguousarray(cp[:, 0]), np.ascontiguousarray(cp[:, 1]),
                     np.ascontiguousarray(cp[:, 2]), np.full(len(members), 1e-9))
-    cls = _classify_tiled_kernel(cells, stage.tiles, own, nb, nbd)
+    cls = _classify_tiled_kernel(cells, tiles, own, nb, nbd, cand, stage.horizon ** 2)
     con, mcoast = _contested(cls, cells, cand, own, nb, nbd, expected)
-    d_own, owner, cell = _own_distances(cls, cells, cand)
-    lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, cells.w, len(members))
     _to_rss(con.ownv, ch)  # in place, like every _to_rss below
+    if tiles is stage.tiles:  # the whole ROI: sum the own-only cells
+        d_own, owner, cell = _own_distances(cls, cells, cand)
+        lin = _weighted_rows(_to_rss(d_own, ch), owner, cell, cells.w, len(members))
+    else:  # cropped to the horizon: the cheaper side per player (_own_coverage)
+        lin = _own_coverage(stage, cls, cells, cand, own, con)
     if expected:
         _to_rss(con.sval, ch)
         _sort_supports(con)
@@ -877,6 +1118,43 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     t2 = time.perf_counter()
     return StageSolver.finish(game, q, expected_payoffs, sweeps, converged, t1 - t0, t2 - t1,
                               n_contested=int(con.cstart[-1]))
+
+
+def _own_coverage(stage: FastStage, cls, cells: Cells, cand: Candidates, own: Discs,
+                  con: Contested) -> np.ndarray:
+    """``lin[p, a]``: player p's weighted own RSS over its own-only cells (class 1), ``[P, A]``
+    dBm. A player with more own-only cells than dominated and contested ones within its
+    horizon (a member at the edge of the game owns everything out to its horizon) takes its
+    total over the cells within its horizon (:meth:`FastStage.horizon_total`, once per
+    belief, shared by every game the belief is in) less the dominated (class 0) and
+    contested cells: the same sum, to rounding (its terms are summed in another order)."""
+    P = cls.shape[0]
+    n_own, n_other = _class_counts(cls, con)
+    side = np.where(n_other < n_own, 0, 1).astype(np.int8)
+    d, owner, cell = _own_rows_by_side(cls, cells, cand, side)
+    lin = _weighted_rows(_to_rss(d, stage.tables.channel), owner, cell, cells.w, P)
+    flip = np.flatnonzero(side == 0)
+    if len(flip):
+        sub = np.zeros_like(lin)
+        _subtract_contested(sub, con, cand.feas)  # sub = -(contested sums)
+        for p in flip:
+            lin[p] = stage.horizon_total(cand, own, p) - lin[p] + sub[p]
+    return lin
+
+
+def _game_cells(stage: FastStage, own: Discs, ue_h: float) -> tuple[Cells, Tiles]:
+    """The cells a local game reads and their tiles: every ROI cell without a horizon, else
+    those of the tiles that meet the box of the members' horizon discs (a cell farther than
+    the horizon from all of a player's candidates, which lie in its disc ``own``, is nobody's
+    concern there). A crop that keeps every cell is the whole ROI, as without a horizon."""
+    h = stage.horizon
+    full = Cells(stage.cells, stage.weights, ue_h), stage.tiles
+    if not math.isfinite(h) or stage.grid is None:
+        return full
+    ids, xy, w, tiles = crop_to_discs(stage.grid, stage.cells, stage.weights, own, ue_h, h)
+    if len(ids) == len(stage.cells):
+        return full
+    return Cells(xy, w, ue_h), tiles
 
 
 def _to_rss(d, ch: ChannelParams) -> np.ndarray:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from cocogames.config.sections import DEFAULT_CHANNEL, ChannelParams, GameParams
 from cocogames.models.dynamics import acceleration_grid, feasible_actions
@@ -32,6 +33,18 @@ from .stage import candidate_points
 
 __all__ = ["StageTables", "LocalGame", "SolverResult", "StageSolver", "best_actions",
            "equilibrium_diagnostics"]
+
+
+def _feasible_all(vel: np.ndarray, accels: np.ndarray, tau: float, v_max: float) -> np.ndarray:
+    """:func:`~cocogames.models.dynamics.feasible_actions` of every UAV at once, ``[n, A]``
+    bool (the same element-wise tests)."""
+    v = vel[:, None, :2]
+    v_next = v + accels[None, :, :] * tau
+    ok = (np.abs(v_next) <= v_max + 1e-9) | (np.abs(v_next) < np.abs(v))
+    feas = ok.all(axis=2)
+    for u in np.flatnonzero(~feas.any(axis=1)):  # the guard of feasible_actions
+        feas[u] = feasible_actions(vel[u], accels, tau, v_max)
+    return feas
 
 
 @dataclass(frozen=True)
@@ -88,8 +101,7 @@ class StageTables:
         vel = np.asarray(uav_vel, dtype=float)
         accels = acceleration_grid() if accelerations is None else np.asarray(accelerations, float)
         cand, vnext, evalp, coast = candidate_points(pos, vel, accels, tau, game.settle, a_brake)
-        feas = np.array([feasible_actions(v, accels, tau, v_max) for v in vel],
-                        dtype=bool).reshape(pos.shape[0], len(accels))
+        feas = _feasible_all(vel, accels, tau, v_max)
         effort = (game.effort_weight * np.einsum("ak,ak->a", accels, accels)
                   if "effort" in game.settle else np.zeros(len(accels)))
         return cls(accels, coast, cand, vnext, evalp, feas, effort, roi,
@@ -247,9 +259,26 @@ def best_actions(q: np.ndarray, velocities: np.ndarray, accelerations: np.ndarra
         ties = q >= q.max(axis=1, keepdims=True) - 1e-12
     effort = np.einsum("ak,ak->a", accelerations, accelerations)
     speed = np.round(np.einsum("pak,pak->pa", velocities, velocities), 9)
-    order = np.lexsort((np.broadcast_to(effort, (P, A)), speed), axis=-1)  # per row, stable
-    first = np.argmax(np.take_along_axis(ties, order, axis=1), axis=1)
-    return order[np.arange(P), first].astype(int)
+    return _first_toward_rest(ties, speed, effort).astype(int)
+
+
+@njit(cache=True, nogil=True)
+def _first_toward_rest(ties, speed, effort):
+    """Per row of ``ties`` ``[P, A]``, the tied action of least ``speed`` ``[P, A]``, then
+    least ``effort`` ``[A]``, then lowest index (a stable sort by (speed, effort) read in
+    order)."""
+    P, A = ties.shape
+    out = np.zeros(P, dtype=np.int64)
+    for p in range(P):
+        best = -1
+        for a in range(A):
+            if not ties[p, a]:
+                continue
+            if best < 0 or speed[p, a] < speed[p, best] or (
+                    speed[p, a] == speed[p, best] and effort[a] < effort[best]):
+                best = a
+        out[p] = max(best, 0)
+    return out
 
 
 def equilibrium_diagnostics(expected: np.ndarray, feasible: np.ndarray, q: np.ndarray,
