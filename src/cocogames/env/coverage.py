@@ -333,7 +333,8 @@ class CocoCoverageEnv(ParallelEnv):
             self._expert_time = time.perf_counter() - t0
         g, sc = self.scenario.game, self.scenario
         self._payoff = payoff_at_positions(obs.uav_pos, obs.roi, self._nbhds, g.alpha_a,
-                                           g.alpha_b, sc.ues.height, sc.channel)
+                                           g.alpha_b, sc.ues.height, sc.channel,
+                                           g.horizon_m(sc.channel))  # as the metric
 
     def _neighbourhoods(self, obs) -> list[np.ndarray]:
         """``N_i`` of every UAV as the CoCo controller's game would take it: from i's beliefs

@@ -55,6 +55,7 @@ _C_STEP_UAV = 8e-6     # per integration step of the double integrator
 _C_STEP_UE = (5e-6, 4e-6)  # per goal_walk step: fixed, and per UE with ORCA
 _C_ADAPT = 2e-7        # per substep x (UAV x cell + UAV x basis²) of the adaptive law
 
+_PAIR_CACHE_TABLES = 16384  # the fast solver's pair-table cache (game.fast.PairCache)
 _ROW_BYTES = 400       # one trajectory row held in memory (a tuple of 8 Python objects)
 
 
@@ -184,6 +185,10 @@ def estimate(sc: Scenario) -> Estimate:
     # UAVs' share when it is spread over n distinct spots (the locality of the fast solver)
     spots = min(n, max(1.0, n * (sc.swarm.spacing / _SPOT_M) ** 2))
     R_game = min(R, 2.0 * R / spots)
+    # the cells within one UAV's coverage horizon ([game] horizon): what a local game is
+    # cropped to and what the payoff metric reads per UAV when the ROI reaches beyond it
+    horizon = sc.game.horizon_m(sc.channel) if game else math.inf
+    R_reach = min(R, math.pi * horizon ** 2 / sc.roi.cell_size ** 2)
     basis = float(sc.adaptive.basis_per_axis) ** 2 if adaptive else 0.0
     d_R, d_box = _roi_cells(d)
     # the ROI's cells grow with a finer grid or a wider UE spread: blame the one that moved
@@ -200,7 +205,7 @@ def estimate(sc: Scenario) -> Estimate:
     t_game = t_cov + t_mf + games * _C_GAME
     cand = _link_candidates(sc)
     t_net = _C_NET * n * cand
-    t_metric = _C_METRIC * n * min(n, P) * R + _C_ROI * box
+    t_metric = _C_METRIC * n * min(n, P) * R_reach + _C_ROI * box
     t_steps = 0.0
     if sc.controller not in ("adaptive", "lloyd"):
         t_steps += steps * _C_STEP_UAV
@@ -244,8 +249,12 @@ def estimate(sc: Scenario) -> Estimate:
     network = _B_NET * n * cand
     tables = 72.0 * n * A
     pairs = 8.0 * (n * max(P - 1.0, 0.0) / 2.0) * A * A if game else 0.0
-    per_game = 16.0 * P * R * A if game else 0.0
-    roi = 80.0 * box + 32.0 * n * R
+    if game and sc.information.mode == "network" and sc.game.solve == "distributed":
+        pairs = min(pairs, 8.0 * _PAIR_CACHE_TABLES * A * A)  # the solver's bounded cache
+    per_game = 16.0 * P * R_reach * A if game else 0.0
+    # the payoff metric: the whole n x R evaluation where the horizon drops no cell, else one
+    # UAV's neighbourhood over the cells within reach at a time
+    roi = 80.0 * box + (32.0 * n * R if R_reach >= R else 32.0 * min(n, P) * R_reach)
     adapt = 8.0 * (n * basis * basis + R * basis + 2 * n * basis) if adaptive else 0.0
     mem_parts = {"history": history, "network": network, "tables": tables + per_game,
                  "pairs": pairs, "roi": roi, "adaptive": adapt}
