@@ -337,3 +337,8 @@ def test_pair_cache_gives_the_same_floats_as_computing_each_table():
         np.testing.assert_array_equal(cache.tables(evalp, pv[order], pu[order], ch),
                                       fresh[order].transpose(0, 2, 1))
     assert cache.hits > 0 and len(cache._slot) <= 8
+    # a cache sent to another process (pickled) arrives empty and computes the same floats
+    import pickle
+    copy = pickle.loads(pickle.dumps(cache))
+    assert copy.max_tables == 8 and not copy._slot and copy.hits == 0
+    np.testing.assert_array_equal(copy.tables(evalp, pu, pv, ch), fresh)

@@ -976,6 +976,14 @@ class PairCache:
         self.hits = 0
         self.misses = 0
 
+    def __getstate__(self):
+        # a cache sent to another process (a pool or Ray worker) arrives empty: it is keyed by
+        # content, so what it would have held is recomputed there with the same floats
+        return {"max_tables": self.max_tables}
+
+    def __setstate__(self, state):
+        self.__init__(state["max_tables"])
+
     def _reset(self, A: int) -> None:
         self._ids.clear()
         self._slot.clear()

@@ -252,8 +252,8 @@ def estimate(sc: Scenario) -> Estimate:
     if game and sc.information.mode == "network" and sc.game.solve == "distributed":
         pairs = min(pairs, 8.0 * _PAIR_CACHE_TABLES * A * A)  # the solver's bounded cache
     per_game = 16.0 * P * R_reach * A if game else 0.0
-    # the payoff metric: the whole n x R evaluation where the horizon drops no cell, else one
-    # UAV's neighbourhood over the cells within reach at a time
+    # the ROI's bounding box and the payoff metric: the whole n x R evaluation where the
+    # horizon drops no cell, else one UAV's neighbourhood over the cells within reach at a time
     roi = 80.0 * box + (32.0 * n * R if R_reach >= R else 32.0 * min(n, P) * R_reach)
     adapt = 8.0 * (n * basis * basis + R * basis + 2 * n * basis) if adaptive else 0.0
     mem_parts = {"history": history, "network": network, "tables": tables + per_game,
@@ -263,8 +263,10 @@ def estimate(sc: Scenario) -> Estimate:
     if biggest == "history":
         memory_key = _blame(sc, [duration_factor, stage_factor,
                                  ("swarm.n_uavs", n, d.swarm.n_uavs),
-                                 ("ues.n_ues", m, d.ues.n_ues)])
-        mdetail = f"{stages} stages of {n + m:.0f} agents kept"
+                                 ("ues.n_ues", m, d.ues.n_ues), *roi_factors])
+        mdetail = (f"{stages} stages of a ROI of {R:.3g} cells kept"
+                   if memory_key in ("roi.cell_size", "ues.spread")
+                   else f"{stages} stages of {n + m:.0f} agents kept")
     elif biggest == "network":
         memory_key, mdetail = ("swarm.n_uavs",
                                f"{n:.0f} UAVs x {cand:.0f} link candidates in the network")
