@@ -400,7 +400,8 @@ def plot_scaling(result, path) -> Path:
     part_style = {"roi": "C7", "network": "C4", "messages": "C5", "controller": "C1",
                   "metrics": "C8", "recording": "C9", "other": "C6"}
     for res in results:
-        modes = sorted({c["params"]["coverage"] for c in res["cases"] if c["group"] == "swarm"})
+        modes = sorted({c["params"]["coverage"] for c in res["cases"] if c["group"] == "swarm"},
+                       key=lambda m: (m != "fixed", m))  # the default first: its parts are drawn
         if not modes:
             raise ValueError("the result has no swarm cases to plot")
         for cov in modes:
