@@ -570,35 +570,7 @@ def _own_distances(cls, cells, cand):
     """Distances (clamped to d0) from every player's candidates to its own-only cells, as
     ``[n_own, A]`` rows with their player in ``owner`` and cell in ``cell`` (infeasible
     actions: d0)."""
-    cxy, ue_h = cells.xy, cells.ue_h
-    evalp, feas, d0 = cand.pos, cand.feas, cand.d0
-    P, R = cls.shape
-    A = evalp.shape[1]
-    n = 0
-    for p in range(P):
-        for r in range(R):
-            if cls[p, r] == 1:
-                n += 1
-    d = np.empty((n, A))
-    owner = np.empty(n, dtype=np.int64)
-    cell = np.empty(n, dtype=np.int64)
-    i = 0
-    for p in range(P):
-        for r in range(R):
-            if cls[p, r] != 1:
-                continue
-            owner[i] = p
-            cell[i] = r
-            for a in range(A):
-                if feas[p, a]:
-                    dx = evalp[p, a, 0] - cxy[r, 0]
-                    dy = evalp[p, a, 1] - cxy[r, 1]
-                    dz = evalp[p, a, 2] - ue_h
-                    d[i, a] = max(math.sqrt(dx * dx + dy * dy + dz * dz), d0)
-                else:
-                    d[i, a] = d0
-            i += 1
-    return d, owner, cell
+    return _own_rows_by_side(cls, cells, cand, np.ones(cls.shape[0], dtype=cls.dtype))
 
 
 @njit(cache=True, nogil=True)
