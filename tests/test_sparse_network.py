@@ -214,6 +214,19 @@ def test_network_metrics_equal_the_dense_definition(seed, monkeypatch):
                                   np.argwhere(np.triu(one | one.T, k=1)))
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_hop_counts_bounded_by_breadth_first_search_equal_scipys_cut_at_the_limit(seed):
+    """Oracle: scipy's unbounded shortest-hop search, with every count beyond the limit set
+    to inf (what a local game reads), on random graphs, limits 0 to 4."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 30))
+    links = random_links(rng, n, rng.uniform(0.05, 0.4))
+    full = hop_counts_from_links(links)
+    for k in range(5):
+        np.testing.assert_array_equal(hop_counts_from_links(links, max_hops=k),
+                                      np.where(full <= k, full, np.inf))
+
+
 def test_disk_hop_counts_equal_the_dense_disk_graph():
     """Oracle: the disk graph from the dense distance matrix (the code before)."""
     pos = grid_swarm(8, spacing=40.0, seed=4)

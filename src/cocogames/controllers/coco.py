@@ -15,7 +15,6 @@ import os
 import time
 
 import numpy as np
-from numba import njit
 from scipy.spatial import cKDTree
 
 from cocogames.config.sections import (
@@ -28,7 +27,7 @@ from cocogames.config.sections import (
 )
 from cocogames.game import StageSolver, StageTables, make_solver
 from cocogames.models.dynamics import acceleration_grid
-from cocogames.models.graph import HopCounts, LinkGraph, neighbourhoods
+from cocogames.models.graph import HopCounts, LinkGraph, hop_counts_from_links, neighbourhoods
 
 from .base import Controller, Decision, Observation
 from .executor import GameExecutor, ThreadExecutor
@@ -47,35 +46,6 @@ def disk_hop_counts(uav_pos: np.ndarray, radius: float,
     pairs = pairs[d <= radius]
     return HopCounts.from_links(LinkGraph.from_pairs(len(pos), pairs[:, 0], pairs[:, 1]),
                                 max_hops)
-
-
-@njit(cache=True, nogil=True)
-def _hops_up_to(links, k):
-    """Hop counts over the symmetric link graph ``links`` ``[m, m]`` bool, by a breadth-first
-    search from every node stopped at ``k`` hops: ``[m, m]`` float, ``inf`` beyond ``k`` (the
-    same as :func:`~cocogames.models.graph.hop_counts_from_links` up to ``k``)."""
-    m = links.shape[0]
-    out = np.full((m, m), np.inf)
-    frontier = np.empty(m, dtype=np.int64)
-    nxt = np.empty(m, dtype=np.int64)
-    for s in range(m):
-        out[s, s] = 0.0
-        frontier[0] = s
-        nf = 1
-        for h in range(1, k + 1):
-            nn = 0
-            for f in range(nf):
-                u = frontier[f]
-                for v in range(m):
-                    if links[u, v] and out[s, v] == np.inf:
-                        out[s, v] = h
-                        nxt[nn] = v
-                        nn += 1
-            if nn == 0:
-                break
-            frontier[:nn] = nxt[:nn]
-            nf = nn
-    return out
 
 
 class CocoController(Controller):
@@ -176,7 +146,7 @@ class CocoController(Controller):
         view = obs.view(i)
         k = self.game.hop_limit
         ids = view.ids  # i first, then every UAV with a fresh belief
-        hops = _hops_up_to(np.ascontiguousarray(view.links, dtype=np.bool_), k)  # <= k is read
+        hops = hop_counts_from_links(view.links, max_hops=k)  # only <= k is read
         row = obs.hop_counts[i, ids]
         row = np.where(row <= k, row, np.minimum(hops[0], k))
         row[0] = 0.0

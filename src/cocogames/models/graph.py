@@ -414,19 +414,52 @@ class HopCounts:
         return f"HopCounts(n={self.n}, entries={self.nnz}, k_max={self.k_max:g})"
 
 
-def hop_counts_from_links(links: np.ndarray) -> np.ndarray:
+@njit(cache=True, nogil=True)
+def _hops_up_to(links, k):  # pragma: no cover - compiled
+    """Hop counts over the symmetric ``[m, m]`` bool ``links`` by a breadth-first search from
+    every node stopped at ``k`` hops: ``[m, m]`` float, ``inf`` beyond ``k``."""
+    m = links.shape[0]
+    out = np.full((m, m), np.inf)
+    frontier = np.empty(m, dtype=np.int64)
+    nxt = np.empty(m, dtype=np.int64)
+    for s in range(m):
+        out[s, s] = 0.0
+        frontier[0] = s
+        nf = 1
+        for h in range(1, k + 1):
+            nn = 0
+            for f in range(nf):
+                u = frontier[f]
+                for v in range(m):
+                    if links[u, v] and out[s, v] == np.inf:
+                        out[s, v] = h
+                        nxt[nn] = v
+                        nn += 1
+            if nn == 0:
+                break
+            frontier[:nn] = nxt[:nn]
+            nf = nn
+    return out
+
+
+def hop_counts_from_links(links: np.ndarray, max_hops: float = np.inf) -> np.ndarray:
     """Shortest-hop counts over an undirected link graph, dense (for small graphs: the local
     games' member sets, tests).
 
     Parameters
     ----------
     links : ``[n, n]`` bool, symmetric
+    max_hops : counts beyond it are ``inf``; a finite limit runs a compiled breadth-first
+        search stopped there (what a local game needs: it reads only the counts within its
+        hop limit)
 
     Returns
     -------
     ``[n, n]`` float: hop counts, 0 on the diagonal, ``inf`` where unreachable.
     """
     links = np.asarray(links, dtype=bool)
+    if np.isfinite(max_hops):
+        return _hops_up_to(np.ascontiguousarray(links), int(max_hops))
     return dijkstra(csr_matrix(links.astype(np.int8)), directed=False, unweighted=True)
 
 
