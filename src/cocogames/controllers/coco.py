@@ -283,8 +283,13 @@ class CocoController(Controller):
                                        v_max=obs.v_max, speed_limit=obs.speed_limit,
                                        vertical=self.vertical, airframe=self.airframe,
                                        ue_height=self.ue_height, channel=self.channel)
-            if self.game.keep_connected == "lmst":  # i's own actions, from i's beliefs
-                keep_lmst_links(tables, pos, vel, [0], self.channel, self.game.keep_margin_db)
+            if self.game.keep_connected == "lmst":
+                # every member's actions, as i predicts the rule from i's beliefs: i's own
+                # row is what i flies; the others' rows are what i expects its neighbours
+                # to be allowed (left free, i's game would plan against actions they cannot
+                # take, and disagree with what they do: docs/connectivity.md)
+                keep_lmst_links(tables, pos, vel, range(len(ids)), self.channel,
+                                self.game.keep_margin_db)
             game = tables.local_game(np.arange(len(ids)))
             pinned = None
             if heard is not None and len(heard):
