@@ -222,6 +222,43 @@ def test_keeping_only_narrows_the_feasible_actions():
     assert np.all(out[:, 1] <= out[:, 0])
 
 
+def test_every_member_of_a_game_is_held_to_the_rule_its_player_predicts():
+    """Oracle: two code paths in one process. Six UAVs flying apart, every pair one hop apart,
+    and views that are the truth (an Observation without beliefs): each UAV's own game (the
+    network path) must give *every* member the feasible actions the perfect-information path
+    gives it (the rule applied by that member from the truth), not only to its own row; a
+    game that left its neighbours free would plan against actions they cannot take."""
+    from cocogames.controllers.base import Observation
+    from cocogames.game.fast import FastSolver
+
+    rng = np.random.default_rng(5)
+    n = 6
+    pos = np.column_stack([rng.uniform(0, 90, (n, 2)), np.full(n, 20.0)])
+    vel = np.column_stack([rng.uniform(-5, 5, (n, 2)), np.zeros(n)])
+    roi = Roi.from_ue_positions(rng.uniform(0, 90, (5, 2)))
+    hops = np.ones((n, n)) - np.eye(n)
+    obs = Observation(t=0.0, uav_pos=pos, uav_vel=vel, roi=roi, hop_counts=hops, tau=1.0,
+                      v_max=5.0)
+    seen = []
+
+    class Spy(FastSolver):
+        def solve(self, game, prepared=None):
+            seen.append((game.members.copy(), game.tables.feasible.copy()))
+            return super().solve(game, prepared)
+
+    game = GameParams(keep_connected="lmst", threads=1)
+    ctrl = CocoController(game, solver=Spy())
+    ctrl._act_perfect(obs)
+    truth = seen[0][1]                       # one table for all: every UAV's own rule
+    assert (truth.sum(axis=1) < truth.shape[1]).any()   # the rule bites somewhere
+    seen.clear()
+    ctrl._act_from_beliefs(obs)
+    assert len(seen) == n
+    for i, (members, feasible) in enumerate(seen):
+        ids = np.concatenate([[i], np.delete(np.arange(n), i)])
+        np.testing.assert_array_equal(feasible, truth[ids])
+
+
 def test_disk_has_its_own_switch():
     game = GameParams(keep_connected="lmst")
     assert DiskController(game).game.keep_connected == "none"
