@@ -166,6 +166,39 @@ def test_lmst_links_of_all_nodes_connect_what_the_radius_graph_connects(seed):
     assert np.array_equal(same, got[:, None] == got[None, :])
 
 
+@pytest.mark.parametrize("layout", ["uniform", "grid"])
+def test_lmst_tree_is_scipys_minimum_spanning_tree(layout):
+    """Oracle: scipy's minimum_spanning_tree on the same visible neighbourhood and tie-broken
+    weights (the implementation before Prim's replaced it): node 0's tree neighbours are the
+    same on 300 random layouts of distinct points, with exact ties (grid points) and without."""
+    from scipy.sparse.csgraph import minimum_spanning_tree
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        k, radius = int(rng.integers(1, 14)), 30.0
+        # distinct points: scipy's dense conversion reads a weight within 1e-8 of 0 as no
+        # edge, so it would drop the edge of two coincident nodes (Prim's keeps it)
+        cells = np.stack(np.meshgrid(np.arange(5), np.arange(5)), -1).reshape(-1, 2)
+        xy = (cells[rng.permutation(len(cells))[:k]] * 10.0 if layout == "grid"
+              else rng.uniform(0, 60, (k, 2)))
+        pos = np.column_stack([xy, np.full(k, 20.0)])
+        vis = np.flatnonzero(np.linalg.norm(pos - pos[0], axis=1) <= radius)
+        want = np.zeros(0, np.int64)
+        if len(vis) >= 2:
+            p = pos[vis]
+            d = np.linalg.norm(p[:, None] - p[None], axis=2)
+            m = len(vis)
+            rank = (np.maximum.outer(np.arange(m), np.arange(m)) * m
+                    + np.minimum.outer(np.arange(m), np.arange(m)))
+            w = d * (1.0 + 1e-12) + 1e-9 + rank * 1e-12
+            w[d > radius] = 0.0
+            np.fill_diagonal(w, 0.0)
+            tree = minimum_spanning_tree(np.triu(w)).tocoo()
+            want = np.sort(vis[np.concatenate([tree.col[tree.row == 0],
+                                               tree.row[tree.col == 0]])])
+        assert lmst_neighbours(pos, radius).tolist() == want.tolist()
+
+
 def test_keep_rule_by_hand():
     """Oracle: hand distances. Own points at x = 0, 10, 20 m, keep reach 50 m (each end
     holds 25 m of it). A link whose target is at 40: kept from 20 (20 m) and from 10 only
