@@ -288,7 +288,8 @@ def test_every_member_of_a_game_is_held_to_the_rule_its_player_predicts():
     ctrl._act_from_beliefs(obs)
     assert len(seen) == n
     for i, (members, feasible) in enumerate(seen):
-        ids = np.concatenate([[i], np.delete(np.arange(n), i)])
+        ids = np.concatenate([[i], np.delete(np.arange(n), i)])  # i first, as its view
+        assert members.tolist() == list(range(n))           # rows of i's own tables
         np.testing.assert_array_equal(feasible, truth[ids])
 
 
