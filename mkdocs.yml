@@ -123,4 +123,6 @@ nav:
       - Connectivity, analytic backend: connectivity_sweep.md
       - Connectivity, NS-3: connectivity_ns3.md
       - Connectivity, the disk baseline: connectivity_disk.md
+      - Connectivity, the pairwise term weighted up: connectivity_soft.md
+      - Connectivity, the best connected formations: connectivity_bound.md
       - Performance notes (history): performance.md

@@ -191,6 +191,8 @@ def page(df: pd.DataFrame) -> str:
     for r in df.itertuples():
         out.append(f"| {r.n} | {r.seed} | {'yes' if r.plain_split else 'no'} | {r.plain:.2f} | "
                    f"{r.lmst:.2f} | {r.connected_best:.2f} | {r.unconstrained:.2f} |")
+    from cocogames.io.manifest import provenance, provenance_line
+    out += ["", provenance_line(provenance())]
     return "\n".join(out) + "\n"
 
 

@@ -39,6 +39,11 @@ WRITTEN = {
                             "coco sweep experiments/connectivity_ns3.toml"),
     "connectivity_disk.md": (["connectivity_disk.md"],
                              "coco sweep experiments/connectivity_disk.toml"),
+    "connectivity_soft.md": (["connectivity_soft.md"],
+                             "coco sweep experiments/connectivity_soft.toml"),
+    "connectivity_bound.md": (["connectivity_bound.md"],
+                              "python experiments/connected_bound.py runs/connectivity "
+                              "--out docs/connectivity_bound.md"),
 }
 #: the generated results pages and the files they are rendered from
 RENDERED = {
