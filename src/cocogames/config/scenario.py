@@ -53,7 +53,8 @@ class Preset:
     duration: simulated time (s); ue_motion: a :data:`~cocogames.config.sections.UE_MOTIONS`
     model; spacing: the UAVs' start-grid pitch (m); grows: whether the UEs (count and spread)
     grow with the number of UAVs at constant density (``scale``); rest_rule: the
-    ``game.rest_rule`` it gives (``"relative"`` for ``city``, issue 24). A
+    ``game.rest_rule`` it gives (``"relative"`` for ``city``, issue 24); coverage_norm: the
+    ``game.coverage_norm`` it gives (``"reach"`` for ``scale`` and ``city``, issue 24). A
     ``duration`` of None is computed from the swarm (``city``: :func:`city_geometry`).
     """
 
@@ -63,6 +64,7 @@ class Preset:
     spacing: float = 2.0
     grows: bool = False
     rest_rule: str = "absolute"
+    coverage_norm: str = "roi"
 
     def ue_defaults(self, n_uavs: int) -> tuple[int, tuple[float, float]]:
         """``(n_ues, spread)`` for a swarm of ``n_uavs``.
@@ -87,14 +89,14 @@ class Preset:
 PRESETS = {
     "stationary": Preset("stationary", 40.0),
     "moving": Preset("moving", 80.0, ue_motion="goal_walk"),
-    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True),
+    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True, coverage_norm="reach"),
     "city": Preset("city", None, ue_motion="hotspot_walk", spacing=SCALE_SPACING, grows=True,
-                   rest_rule="relative"),
+                   rest_rule="relative", coverage_norm="reach"),
 }
 
 #: the fields a preset decides (``section.field``); :meth:`Scenario.with_preset` clears them
 PRESET_FIELDS = ("duration", "swarm.spacing", "ues.n_ues", "ues.spread", "ues.motion",
-                 "game.rest_rule")
+                 "game.rest_rule", "game.coverage_norm")
 
 
 @dataclass(frozen=True)
@@ -179,6 +181,10 @@ class Scenario:
         if self.game.rest_rule is None:
             object.__setattr__(self, "game", dataclasses.replace(self.game,
                                                                  rest_rule=preset.rest_rule))
+        if self.game.coverage_norm is None:  # "bounded" horizons keep the unscaled term
+            norm = "roi" if self.game.horizon == "bounded" else preset.coverage_norm
+            object.__setattr__(self, "game", dataclasses.replace(self.game,
+                                                                 coverage_norm=norm))
         n_ues, spread = preset.ue_defaults(self.swarm.n_uavs)
         ues = {k: v for k, v in (("n_ues", n_ues), ("spread", spread),
                                  ("motion", preset.ue_motion))

@@ -20,7 +20,7 @@ __all__ = [
     "INFORMATION_MODES", "InformationParams",
     "ChannelParams", "RoiParams", "SwarmParams", "UeParams", "GameParams", "NetworkParams",
     "DiskParams", "AdaptiveParams", "Ns3Params", "SummaryParams", "DEFAULT_CHANNEL", "choice",
-    "SPEED_LIMITS", "AirframeParams", "KEEP_MODES",
+    "SPEED_LIMITS", "AirframeParams", "KEEP_MODES", "COVERAGE_NORMS",
 ]
 
 COVERAGE_MODES = ("fixed", "expected")
@@ -30,6 +30,8 @@ SOLVE_MODES = ("distributed", "centralized")
 SETTLE_MODES = ("braking", "effort", "braking+effort", "none")
 #: how the rest tie-break's tolerance is set (GameParams.rest_rule)
 REST_RULES = ("absolute", "relative")
+#: over which cells a player's coverage weights are normalised (GameParams.coverage_norm)
+COVERAGE_NORMS = ("roi", "reach")
 #: ``[game] keep_connected`` / ``[disk] keep_connected``: connectivity keeping (docs/connectivity.md)
 KEEP_MODES = ("none", "lmst")
 AVOIDANCE = ("orca", "none")
@@ -398,6 +400,19 @@ class GameParams:
         scale of the payoffs, so it means the same for one UAV of five and one of ten
         thousand, where the ROI weights of a UAV's cells shrink as 1/n (the site's page
         "Large swarms that coordinate", docs/city.md).
+    coverage_norm : {"roi", "reach"} or None
+        Over which cells a player's coverage term is averaged (issue 24; omitted = the
+        preset's: "roi" for stationary and moving, "reach" for scale and city). "roi" (the
+        paper's game): the ROI weights as they are, normalised over the whole ROI, so that
+        under a coverage horizon what one UAV's action changes shrinks as 1/n when the ROI
+        grows with the swarm. "reach": player p's coverage is multiplied by 1 / (the ROI
+        weight of the cells within p's coverage horizon), the weights renormalised over what
+        p can reach, so that the coverage term is the average RSS over p's reach, in dB
+        at every swarm size, against the same pairwise term and the same rest tolerance.
+        Where p's reach holds every ROI cell (the paper's configurations, any game without a
+        horizon) the factor is exactly 1: the same game as "roi". A player that reaches no
+        cell keeps the factor 1. Not with ``horizon = "bounded"`` (its proven bound is on the
+        unscaled term).
     rest_fraction : float
         The relative rule's tolerance, a fraction in [0, 1) of the payoff range (0.4: 0.02 dB
         over 0.047 dB, the median payoff range of a player's actions in the paper's stationary
@@ -467,6 +482,7 @@ class GameParams:
     rest_tolerance_db: float = 0.02
     rest_rule: str | None = None
     rest_fraction: float = 0.4
+    coverage_norm: str | None = None
     tol: float = 1e-6
     max_sweeps: int = 200
     solver: str = "fast"
@@ -518,6 +534,12 @@ class GameParams:
             choice(self.rest_rule, REST_RULES, "game.rest_rule")
         check(_finite(self.rest_fraction) and 0.0 <= self.rest_fraction < 1.0,
               "game.rest_fraction", f"must be in [0, 1), got {self.rest_fraction}")
+        if self.coverage_norm is not None:
+            choice(self.coverage_norm, COVERAGE_NORMS, "game.coverage_norm")
+        check(not (self.coverage_norm == "reach" and self.horizon == "bounded"),
+              "game.coverage_norm", "\"reach\" does not go with horizon = \"bounded\" (the "
+              "bounded horizon's proof bounds the unscaled coverage term); use \"roi\" or "
+              "another horizon")
         check(self.tol > 0, "game.tol", "must be > 0")
         check(self.max_sweeps >= 1, "game.max_sweeps", "must be >= 1")
 

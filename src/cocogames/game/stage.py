@@ -30,6 +30,7 @@ import numpy as np
 
 from cocogames.config.sections import (
     COVERAGE_MODES,
+    COVERAGE_NORMS,
     DEFAULT_CHANNEL,
     SETTLE_MODES,
     ChannelParams,
@@ -43,7 +44,7 @@ from cocogames.models.roi import Roi
 
 from .horizon import bounded_horizon_m, horizon_drops_cells, payoff_within_horizon
 
-__all__ = ["StageGame", "candidate_points", "neighbourhoods", "expected_max_coverage",
+__all__ = ["StageGame", "candidate_points", "reach_scale", "neighbourhoods", "expected_max_coverage",
            "horizon_mask", "payoff_at_positions"]
 
 _DEFAULT = GameParams()
@@ -173,6 +174,24 @@ def horizon_mask(eval_positions, feasible, coast: int, cells_3d: np.ndarray,
     return out
 
 
+def reach_scale(in_horizon: np.ndarray | None, weights, coverage_norm: str = "roi"
+                ) -> np.ndarray | None:
+    """``coverage_norm = "reach"``'s factor per player, ``[P]``: 1 / (the ROI weight of the
+    cells within its horizon, ``in_horizon`` ``[P, R]`` of :func:`horizon_mask`), exactly 1
+    where it reaches every cell or none; None (every factor 1) with "roi" or without a
+    horizon."""
+    if coverage_norm != "reach" or in_horizon is None:
+        return None
+    w = np.asarray(weights, dtype=float)
+    out = np.ones(in_horizon.shape[0])
+    for i, row in enumerate(in_horizon):
+        if 0 < row.sum() < row.size:
+            mass = float(w[row].sum())
+            if mass > 0.0:
+                out[i] = 1.0 / mass
+    return out
+
+
 def candidate_points(uav_pos, uav_vel, accelerations, tau: float, settle: str,
                      a_brake: float | None = None):
     """Every UAV's one-stage predictions for every action, and where payoffs are evaluated.
@@ -251,6 +270,9 @@ class StageGame:
     in_horizon: np.ndarray | None = None
     #: ``[P, A]`` dB, the energy term per player and action (None: none; docs/energy.md)
     energy: np.ndarray | None = None
+    #: ``[P]``, each player's coverage factor (``coverage_norm = "reach"``,
+    #: :func:`reach_scale`; None: 1, the paper's game)
+    coverage_scale: np.ndarray | None = None
     _pair: dict = field(default_factory=dict, repr=False)
     _fixed_cov: dict = field(default_factory=dict, repr=False)
 
@@ -263,7 +285,8 @@ class StageGame:
               ue_height: float = 1.5, channel: ChannelParams = DEFAULT_CHANNEL,
               players=None, horizon: str | float = _DEFAULT.horizon,
               speed_limit: str = "axis", vertical=None,
-              horizon_error_db: float = _DEFAULT.horizon_error_db) -> StageGame:
+              horizon_error_db: float = _DEFAULT.horizon_error_db,
+              coverage_norm: str = "roi") -> StageGame:
         """Build the stage game from the swarm state; the defaults are the scenario's
         (:class:`~cocogames.config.sections.GameParams`), ``settle="none"``,
         ``effort_weight=0`` give the paper's plain game.
@@ -283,8 +306,11 @@ class StageGame:
         horizon : the coverage horizon, "auto", "none" (the paper's game), "bounded" (with
             ``horizon_error_db`` dB, :func:`~cocogames.game.horizon.bounded_horizon_m`) or
             metres, as ``[game] horizon`` (:meth:`GameParams.horizon_m`, with ``channel``)
+        coverage_norm : "roi" (the paper's weights) or "reach" (each player's weights
+            renormalised over the cells within its horizon, :func:`reach_scale`)
         """
         choice(coverage, COVERAGE_MODES, "game.coverage")
+        choice(coverage_norm, COVERAGE_NORMS, "game.coverage_norm")
         pos = np.asarray(uav_pos, dtype=float)
         vel = np.asarray(uav_vel, dtype=float)
         n = pos.shape[0]
@@ -296,6 +322,13 @@ class StageGame:
         fields = ue_rss_between_dbm(evalp[:, :, None, :], cells[None, None, :, :], channel)
         effort = (effort_weight * np.einsum("ak,ak->a", accels, accels) if "effort" in settle
                   else np.zeros(len(accels)))
+        mask = horizon_mask(evalp, np.array(feas), coast, cells,
+                            _horizon_of(GameParams(horizon=horizon, coverage=coverage,
+                                                   alpha_a=alpha_a,
+                                                   horizon_error_db=horizon_error_db),
+                                        channel, roi, evalp, np.array(feas), coast,
+                                        _csr(neighbourhoods(hop_counts, hop_limit)),
+                                        ue_height))
         return cls(players=np.arange(n) if players is None else np.asarray(players),
                    accelerations=accels, candidates=list(cand), velocities=list(vnext),
                    eval_positions=list(evalp),
@@ -303,14 +336,8 @@ class StageGame:
                    weights=np.asarray(roi.weights, float), coverage=coverage,
                    alpha_a=float(alpha_a), alpha_b=float(alpha_b), effort=effort,
                    coast_action=coast, channel=channel,
-                   in_horizon=horizon_mask(evalp, np.array(feas), coast, cells,
-                                           _horizon_of(GameParams(
-                                               horizon=horizon, coverage=coverage,
-                                               alpha_a=alpha_a,
-                                               horizon_error_db=horizon_error_db),
-                                               channel, roi, evalp, np.array(feas), coast,
-                                               _csr(neighbourhoods(hop_counts, hop_limit)),
-                                               ue_height)))
+                   in_horizon=mask,
+                   coverage_scale=reach_scale(mask, roi.weights, coverage_norm))
 
     @classmethod
     def from_local(cls, game) -> StageGame:
@@ -319,6 +346,9 @@ class StageGame:
         t, p = game.tables, game.params
         evalp = game.eval_positions
         cells = t.roi.cells_3d(t.ue_height)
+        mask = horizon_mask(evalp, game.feasible, t.coast_action, cells,
+                            _horizon_of(p, t.channel, t.roi, evalp, game.feasible,
+                                        t.coast_action, game.neighbour_lists(), t.ue_height))
         fields = ue_rss_between_dbm(evalp[:, :, None, :], cells[None, None, :, :], t.channel)
         return cls(players=game.members, accelerations=t.accelerations,
                    candidates=list(t.candidates[game.members]), velocities=list(game.velocities),
@@ -327,10 +357,8 @@ class StageGame:
                    weights=np.asarray(t.roi.weights, float), coverage=p.coverage,
                    alpha_a=float(p.alpha_a), alpha_b=float(p.alpha_b), effort=t.effort,
                    coast_action=t.coast_action, channel=t.channel,
-                   in_horizon=horizon_mask(evalp, game.feasible, t.coast_action, cells,
-                                           _horizon_of(p, t.channel, t.roi, evalp,
-                                                       game.feasible, t.coast_action,
-                                                       game.neighbour_lists(), t.ue_height)),
+                   in_horizon=mask, coverage_scale=reach_scale(mask, t.roi.weights,
+                                                               p.coverage_norm or "roi"),
                    energy=None if t.energy is None else t.energy[game.members])
 
     @property
@@ -369,8 +397,12 @@ class StageGame:
             nb = self.neighbours[i]
             if len(nb):
                 own = np.maximum(own, self.fields[nb, self.coast_action][:, r].max(axis=0))
-            self._fixed_cov[i] = own @ self.weights[r]
+            self._fixed_cov[i] = own @ self.weights[r] * self._scale(i)
         return self._fixed_cov[i]
+
+    def _scale(self, i: int) -> float:
+        """Player i's coverage factor (1 but with ``coverage_norm = "reach"``)."""
+        return 1.0 if self.coverage_scale is None else float(self.coverage_scale[i])
 
     # --- payoffs ---------------------------------------------------------------------------
 
@@ -384,7 +416,7 @@ class StageGame:
         else:
             r = self._cells(i)
             best = np.maximum(self.fields[i, a][r], self.fields[nb, x[nb]][:, r].max(axis=0))
-            cov = best @ self.weights[r]
+            cov = best @ self.weights[r] * self._scale(i)
         pair = sum(self.pair_table(i, j)[a, x[j]] for j in nb)
         energy = 0.0 if self.energy is None else self.energy[i, a]
         return float(self.alpha_a * cov + self.alpha_b * pair - self.effort[a] - energy)
@@ -397,7 +429,7 @@ class StageGame:
         probs = np.stack([marginals[j] for j in nb])
         r = self._cells(i)
         return expected_max_coverage(self.fields[i][:, r], self.fields[nb][:, :, r], probs,
-                                     self.weights[r])
+                                     self.weights[r]) * self._scale(i)
 
     def expected_pairwise(self, i: int, marginals) -> np.ndarray:
         """``sum_{j in N_i} E_{Q_j}[psi_R(c_i(a), c_j(x_j))]``, ``[A]`` dBm."""

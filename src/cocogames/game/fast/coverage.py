@@ -141,6 +141,34 @@ def _fixed_coverage(lin, con, mcoast):
     return out
 
 
+@njit(cache=True, nogil=True)
+def _reach_scale_kernel(cls, w, n_roi):
+    """Per player: 1 / (the weight of its cells within the horizon, classes 0, 1, 2) of
+    ``w``, exactly 1 where those are all ``n_roi`` ROI cells or none
+    (``coverage_norm = "reach"``)."""
+    P, R = cls.shape
+    out = np.ones(P)
+    for p in range(P):
+        mass = 0.0
+        count = 0
+        for r in range(R):
+            if cls[p, r] >= 0:
+                mass += w[r]
+                count += 1
+        if count < n_roi and mass > 0.0:
+            out[p] = 1.0 / mass
+    return out
+
+
+def _scale_coverage(lin: np.ndarray, con: Contested, scale: np.ndarray):
+    """``lin`` and the contested cells' weights of each player times its ``scale`` ``[P]``
+    (``coverage_norm = "reach"``); unchanged where every factor is 1."""
+    if (scale == 1.0).all():
+        return lin, con
+    per_cell = np.repeat(scale, np.diff(con.cstart))
+    return lin * scale[:, None], con._replace(cw=con.cw * per_cell)
+
+
 def _own_coverage(stage: FastStage, cls, cells: Cells, cand: Candidates, own: Discs,
                   con: Contested, horizon: float | None = None) -> np.ndarray:
     """``lin[p, a]``: player p's weighted own RSS over its own-only cells (class 1), ``[P, A]``

@@ -10,7 +10,8 @@ from ..horizon import bounded_horizon_m
 from ..solver import LocalGame, SolverResult, StageSolver, StageTables
 from .classify import _classify_tiled_kernel, _game_cells
 from .contested import contested_cells
-from .coverage import _fixed_coverage, _own_coverage, _own_distances, _weighted_rows
+from .coverage import (_fixed_coverage, _own_coverage, _own_distances, _reach_scale_kernel,
+                       _scale_coverage, _weighted_rows)
 from .mean_field import _mean_field_kernel
 from .pairs import PairCache, _pair_tables
 from .rss import _to_rss, _to_ue_rss
@@ -87,6 +88,9 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
         lin = _own_coverage(stage, cls, cells, cand, own, con, horizon)
     if not expected:
         lin = _fixed_coverage(lin, con, mcoast)
+    if params.coverage_norm == "reach":  # each player's weights over its own reach
+        lin, con = _scale_coverage(lin, con, _reach_scale_kernel(cls, cells.w,
+                                                                 len(stage.cells)))
     if tables.energy is not None:  # alpha_a (lin - E / alpha_a) = alpha_a lin - E
         lin = lin - tables.energy[members] / float(params.alpha_a)
     # pairwise tables: the stage's shared store, or one per directed edge of this game
