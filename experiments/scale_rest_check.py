@@ -6,7 +6,9 @@ one thread per run.
     python experiments/scale_rest_check.py --uavs 256 --duration 8 --alpha-b 0 0.001
     python experiments/scale_rest_check.py --uavs 1000 --duration 60 --rules absolute --norms reach roi
 
-Each run prints one JSON line: rule, norm, alpha_b, wall time, and the per-stage RSS and speed.
+Each run prints one JSON line: rule, norm, alpha_b, wall time, and per stage the average UE
+RSS, the ROI coverage (the game's objective: the ROI-weighted expected RSS of the best UAV at
+each cell, dBm) and the mean speed.
 """
 
 from __future__ import annotations
@@ -15,20 +17,42 @@ import argparse
 import json
 import time
 
+import numpy as np
+
 from cocogames.config.scenario import scale_scenario
+from cocogames.models.channel import ue_rss_between_dbm
 from cocogames.sim.simulator import simulate
 
 
+def roi_coverage_dbm(result) -> list[float]:
+    """Per stage, sum over the stage's ROI cells of p(r) max_j E[RSS_j(r)] (dBm): the
+    coverage the game maximises, at the positions the swarm stands at."""
+    sc = result.scenario
+    traj = result.trajectory
+    out = []
+    for roi, (_, stage) in zip(result.rois, traj.groupby("t", sort=True), strict=False):
+        cells = roi.cells_3d(sc.ues.height)
+        pos = stage[["x", "y", "z"]].to_numpy()
+        best = np.full(len(cells), -np.inf)
+        for k in range(0, len(pos), 64):  # 64 UAVs at a time: bounded memory at n = 10 000
+            rss = ue_rss_between_dbm(pos[k:k + 64, None, :], cells[None, :, :], sc.channel)
+            np.maximum(best, rss.max(axis=0), out=best)
+        out.append(round(float(best @ roi.weights), 4))
+    return out
+
+
 def run(n: int, duration: float, rule: str, alpha_b: float, norm: str = "reach",
-        threads: int = 1) -> dict:
+        threads: int = 1, changes: dict | None = None) -> dict:
     """One ``scale`` run of ``n`` UAVs under ``rule`` and coverage ``norm`` with pairwise
-    weight ``alpha_b``."""
+    weight ``alpha_b`` and any other ``changes`` (``section__key``: value)."""
     sc = scale_scenario(n, duration=duration, game__rest_rule=rule, game__alpha_b=alpha_b,
-                        game__threads=threads, game__coverage_norm=norm)
+                        game__threads=threads, game__coverage_norm=norm, **(changes or {}))
     start = time.perf_counter()
-    m = simulate(sc).metrics
-    return {"n_uavs": n, "rule": rule, "norm": norm, "alpha_b": alpha_b,
+    res = simulate(sc)
+    m = res.metrics
+    return {"n_uavs": n, "rule": rule, "norm": norm, "alpha_b": alpha_b, **(changes or {}),
             "wall_s": round(time.perf_counter() - start, 1),
+            "roi_coverage_dbm": roi_coverage_dbm(res),
             "rss_dbm": m["avg_ue_rss_dbm"].round(3).tolist(),
             "mean_speed": m["mean_speed"].round(2).tolist()}
 
@@ -41,12 +65,16 @@ def main(argv=None) -> None:
     ap.add_argument("--alpha-b", nargs="+", type=float, default=[0.001])
     ap.add_argument("--norms", nargs="+", default=["reach"], help="game.coverage_norm values")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="other scenario keys, e.g. swarm.spacing=35")
     args = ap.parse_args(argv)
+    changes = {k.replace(".", "__"): json.loads(v)
+               for k, v in (item.split("=", 1) for item in args.set)}
     for rule in args.rules:
         for norm in args.norms:
             for ab in args.alpha_b:
-                print(json.dumps(run(args.uavs, args.duration, rule, ab, norm, args.threads)),
-                      flush=True)
+                print(json.dumps(run(args.uavs, args.duration, rule, ab, norm, args.threads,
+                                     changes)), flush=True)
 
 
 if __name__ == "__main__":

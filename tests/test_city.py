@@ -172,7 +172,7 @@ def test_city_keys_are_validated_and_round_trip(tmp_path):
     path = tmp_path / "city.toml"
     path.write_text("[scenario]\npreset = \"city\"\n[swarm]\nn_uavs = 40\n[city]\nfill = 0.3\n")
     sc = load_scenario(path)
-    assert sc.city.fill == 0.3 and sc.game.rest_rule == "relative"
+    assert sc.city.fill == 0.3 and sc.game.coverage_norm == "reach"
     path.write_text(scenario_to_toml(sc))
     assert load_scenario(path) == sc
     path.write_text("[scenario]\npreset = \"city\"\n[city]\nfil = 0.3\n")

@@ -53,8 +53,8 @@ class Preset:
     duration: simulated time (s); ue_motion: a :data:`~cocogames.config.sections.UE_MOTIONS`
     model; spacing: the UAVs' start-grid pitch (m); grows: whether the UEs (count and spread)
     grow with the number of UAVs at constant density (``scale``); rest_rule: the
-    ``game.rest_rule`` it gives (``"relative"`` for ``city``, issue 24); coverage_norm: the
-    ``game.coverage_norm`` it gives (``"reach"`` for ``scale`` and ``city``, issue 24). A
+    ``game.rest_rule`` it gives (``"absolute"`` for every preset); coverage_norm: the
+    ``game.coverage_norm`` it gives (``"reach"`` for ``city``, issue 24). A
     ``duration`` of None is computed from the swarm (``city``: :func:`city_geometry`).
     """
 
@@ -89,9 +89,9 @@ class Preset:
 PRESETS = {
     "stationary": Preset("stationary", 40.0),
     "moving": Preset("moving", 80.0, ue_motion="goal_walk"),
-    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True, coverage_norm="reach"),
+    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True),
     "city": Preset("city", None, ue_motion="hotspot_walk", spacing=SCALE_SPACING, grows=True,
-                   rest_rule="relative", coverage_norm="reach"),
+                   coverage_norm="reach"),
 }
 
 #: the fields a preset decides (``section.field``); :meth:`Scenario.with_preset` clears them

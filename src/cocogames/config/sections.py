@@ -391,8 +391,8 @@ class GameParams:
         (0 breaks exact ties only), with ``rest_rule = "absolute"``.
     rest_rule : {"absolute", "relative"} or None
         How the rest tie-break's tolerance is set (issue 24; omitted = the preset's:
-        "absolute" for stationary, moving and scale, so that the paper's configurations and
-        the scale runs are as before; "relative" for city; on scale at n = 1000 "relative"
+        "absolute" for every preset; in the city, with ``coverage_norm = "reach"``, it
+        gains more than "relative" in each of 4 seeds, and on scale at n = 1000 "relative"
         keeps the UAVs moving but lowers the coverage, docs/city.md). "absolute":
         ``rest_tolerance_db`` dB, the rule before issue 24. "relative": ``rest_fraction``
         times the player's own payoff range in its local game (max - min of its expected
@@ -402,7 +402,8 @@ class GameParams:
         "Large swarms that coordinate", docs/city.md).
     coverage_norm : {"roi", "reach"} or None
         Over which cells a player's coverage term is averaged (issue 24; omitted = the
-        preset's: "roi" for stationary and moving, "reach" for scale and city). "roi" (the
+        preset's: "roi" for stationary, moving and scale, "reach" for city; docs/city.md has
+        the measurements behind each). "roi" (the
         paper's game): the ROI weights as they are, normalised over the whole ROI, so that
         under a coverage horizon what one UAV's action changes shrinks as 1/n when the ROI
         grows with the swarm. "reach": player p's coverage is multiplied by 1 / (the ROI
