@@ -114,7 +114,8 @@ nav:
       - Information, analytic backend: information_analytic.md
       - Information, NS-3 backend: information_ns3.md
       - Message-loss sweep: loss_sweep.md
-      - Large swarms that coordinate (rest rule, city): city.md
+      - Large swarms that coordinate (rest rule, coverage norm, city): city.md
+      - "The city at n = 64: coverage norm and rest rule": city_norm.md
       - Consensus, seeds 0-19: consensus_sweep.md
       - Consensus, seeds 100-119: consensus_sweep_new_seeds.md
       - Negotiation with actions: consensus_negotiation.md

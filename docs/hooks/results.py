@@ -41,6 +41,7 @@ WRITTEN = {
                              "coco sweep experiments/connectivity_disk.toml"),
     "connectivity_soft.md": (["connectivity_soft.md"],
                              "coco sweep experiments/connectivity_soft.toml"),
+    "city_norm.md": (["city_norm.md"], "coco sweep experiments/city_norm.toml"),
     "connectivity_bound.md": (["connectivity_bound.md"],
                               "python experiments/connected_bound.py runs/connectivity "
                               "--out docs/connectivity_bound.md"),
