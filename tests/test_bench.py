@@ -118,7 +118,7 @@ def test_bench_times_the_air_to_ground_channel():
     res = bench.run_bench(quick=True, repeats=2, neighbours=(1,), cells=(100,), swarm=(8,),
                           reference_neighbours=(), run=False, export=False,
                           a2g_local=((8, 100),),
-                          a2g_swarm=(8,))
+                          a2g_swarm=(8,), city=())
     chan = [c for c in res["cases"] if c["group"] == "channel"]
     names = {c["name"] for c in res["cases"]}
     assert len(chan) == 3  # fixed and expected local stages, one swarm stage
@@ -139,7 +139,7 @@ def test_bench_times_altitude_decisions():
                           a2g_local=((8, 100),), a2g_swarm=(4,),
                           altitude_local=((1, 1000, "fixed"),), altitude_swarm=(4,),
                           altitude_estimate=(8,), altitude_fast_local=((8, 100, "fixed"),),
-                          altitude_fast_swarm=(4,))
+                          altitude_fast_swarm=(4,), city=())
     alt = {c["name"]: c for c in res["cases"] if c["group"] == "altitude"}
     names = {c["name"] for c in res["cases"]}
     fast = {f"altitude/{k}/fast/{ch}/{x}" for ch in ("log_distance", "al_hourani-urban")
@@ -162,7 +162,7 @@ def test_bench_times_the_process_executor_in_the_full_suite_only():
     assert bench.FULL["executor"] == (1000,) and bench.QUICK["executor"] == ()
     res = bench.run_bench(quick=True, repeats=1, neighbours=(1,), cells=(100,), swarm=(),
                           reference_neighbours=(), run=False, export=False, a2g_local=(),
-                          altitude_local=(), negotiation=(), executor=(40,))
+                          altitude_local=(), negotiation=(), executor=(40,), city=())
     ex = [c for c in res["cases"] if c["group"] == "executor"]
     assert [c["name"] for c in ex] == ["executor/processes/n40"]
     assert ex[0]["params"]["threads_s"] > 0 and len(ex[0]["times_s"]) == 1
@@ -177,3 +177,15 @@ def test_bench_times_connectivity_keeping_beside_its_twin():
     case = bench.connectivity_case(8, 1)
     assert case.name == "connectivity/n8" and case.params["keep_connected"] == "lmst"
     assert case.params["without_s"] > 0 and len(case.times_s) == 1
+
+
+def test_bench_times_the_city_beside_its_paper_weights_twin():
+    """Oracle: the suite's own bookkeeping (no timing asserted): the full suite's ``city``
+    group is n = 1000 and the quick one n = 64; a small run of the case plays the preset's
+    "reach" weights, holds its "roi" twin's median, and the summary shows it."""
+    assert bench.FULL["city"] == (1000,) and bench.QUICK["city"] == (64,)
+    case = bench.city_case(16, 1)
+    assert case.name == "city/n16" and case.params["coverage_norm"] == "reach"
+    assert case.params["roi_s"] > 0 and case.params["n_cells"] > 0 and len(case.times_s) == 1
+    res = {"cases": [case.to_dict()]}
+    assert "`city` stage" in bench.markdown_summary(res)

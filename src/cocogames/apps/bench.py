@@ -57,6 +57,12 @@ caches excluded), reported as median, min and max wall time in seconds:
     preset at n = 1000 with ``[game] executor = "processes"`` (two workers), timed whole,
     against a twin run with the thread executor (two threads) in the same process
     (``params["threads_s"]``, its median; :func:`executor_case`).
+``city``
+    The ``city`` preset (issue 24; full suite n = 1000, quick suite n = 64): stages 1 .. 3 of
+    one run, right after the launch from the depots (the first stages of dispersal), timed
+    whole, against a twin run in the same process with the paper's coverage weights
+    (``game.coverage_norm = "roi"``; ``params["roi_s"]``, its median): the cost of the
+    preset's ``"reach"`` weights (:func:`city_case`).
 ``export``
     ``coco export`` of a run folder of :data:`EXPORT_SIZE` (1000 UAVs x 21 stages: a
     synthetic run of the ``scale`` preset's layout, :func:`cocogames.sim.synthetic.synthetic_run`,
@@ -85,7 +91,7 @@ __all__ = ["Case", "altitude_estimate_case", "local_instance", "local_stage_time
            "swarm_stage", "swarm_case", "fit_scaling", "plot_scaling", "format_table",
            "format_parts", "fresh_cache_run", "PAPER_STAGE_S", "FULL", "QUICK", "PARTS",
            "FIT_RANGE", "export_case", "EXPORT_SIZE", "EXPORT_TARGET_S", "negotiation_case",
-           "connectivity_case", "NEGOTIATION_BENCH", "executor_case"]
+           "connectivity_case", "NEGOTIATION_BENCH", "executor_case", "city_case"]
 
 #: the paper's "under 50 ms for most cases" per stage (C++, 3-8 UAVs)
 PAPER_STAGE_S = 0.050
@@ -99,13 +105,13 @@ FULL = dict(neighbours=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000),
             altitude_estimate=(1000,), altitude_fast_local=((8, 1000, "fixed"),
                                                             (8, 1000, "expected")),
             altitude_fast_swarm=(1000,), negotiation=(8, 256, 1000),
-            connectivity=(8, 256, 1000), executor=(1000,))
+            connectivity=(8, 256, 1000), executor=(1000,), city=(1000,))
 QUICK = dict(neighbours=(1, 8), cells=(1000,), swarm=(8, 64, 256), swarm_coverage=("default",),
              swarm_max={}, isolate=False, reference_neighbours=(1,), run=True,
              run_reference=False, repeats=3, export=True, a2g_local=((8, 1000),), a2g_swarm=(),
              altitude_local=((1, 1000, "fixed"),), altitude_swarm=(), altitude_estimate=(),
              altitude_fast_local=((8, 1000, "fixed"),), altitude_fast_swarm=(),
-             negotiation=(8,), connectivity=(8,), executor=())
+             negotiation=(8,), connectivity=(8,), executor=(), city=(64,))
 
 #: the connectivity cases' setting (``[game]``): keeping the LMST links (docs/connectivity.md)
 CONNECTIVITY_BENCH = {"keep_connected": "lmst"}
@@ -279,6 +285,24 @@ def executor_case(n: int, repeats: int) -> Case:
     params = dict(n_uavs=n, executor="processes", workers=2,
                   threads_s=float(np.median([r["total"] for r in runs[1]])))
     return Case("executor", f"executor/processes/n{n}", params, [r["total"] for r in runs[0]])
+
+
+def city_case(n: int, repeats: int) -> Case:
+    """Stages 1 .. ``repeats`` of the ``city`` preset with ``n`` UAVs (after its stage 0),
+    timed whole; ``params`` carry the same stages' median with the paper's coverage weights
+    (``coverage_norm = "roi"``), from a twin run in the same process, and the stage's ROI
+    cells."""
+    from cocogames.config import Scenario, SwarmParams
+    from cocogames.sim import Simulator
+    base = Scenario(preset="city", swarm=SwarmParams(n_uavs=n))
+    sims = [Simulator(base), Simulator(base.replace(game__coverage_norm="roi"))]
+    for sim in sims:
+        _timed_step(sim)
+    runs = [[_timed_step(sim) for _ in range(repeats)] for sim in sims]
+    params = dict(n_uavs=n, preset="city", coverage_norm=base.game.coverage_norm,
+                  n_cells=runs[0][-1]["n_cells"],
+                  roi_s=float(np.median([r["total"] for r in runs[1]])))
+    return Case("city", f"city/n{n}", params, [r["total"] for r in runs[0]])
 
 
 def _timed_step(sim) -> dict:
@@ -617,6 +641,8 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
         done(connectivity_case(n, reps if n < FEW_REPEATS_FROM else min(reps, 3)))
     for n in cfg.get("executor", ()):
         done(executor_case(n, reps if n < FEW_REPEATS_FROM else min(reps, 3)))
+    for n in cfg.get("city", ()):
+        done(city_case(n, reps if n < FEW_REPEATS_FROM else min(reps, 3)))
     if cfg.get("export"):
         n, stages = cfg.get("export_size", EXPORT_SIZE)
         for fmt in ("mcap", "rerun"):
@@ -843,6 +869,15 @@ def markdown_summary(result: dict) -> str:
             lines.append(f"| {p['format']} | {p['n_uavs']} × {p['stages']} "
                          f"| {c['median_s']:.2f} ({c['min_s']:.2f}–{c['max_s']:.2f}) "
                          f"| {p['bytes'] / 1e6:.1f} | ≤ {p['target_s']:g} s |")
+    city = [c for c in result["cases"] if c["group"] == "city"]
+    if city:
+        lines += ["", "| `city` stage, first stages of dispersal | ROI cells | total (ms) "
+                  "| paper's weights (ms) | ratio |", "|---|---|---|---|---|"]
+        for c in city:
+            p = c["params"]
+            lines.append(f"| n = {p['n_uavs']}, coverage_norm = {p['coverage_norm']} "
+                         f"| {p['n_cells']} | {ms(c['name'])} | {1e3 * p['roi_s']:.1f} "
+                         f"| {c['median_s'] / p['roi_s']:.2f}× |")
     swarm = [c for c in result["cases"] if c["group"] == "swarm"]
     if swarm:
         lines += ["", "| whole-swarm stage | total (ms) | " + " | ".join(PARTS)
