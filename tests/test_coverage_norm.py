@@ -26,6 +26,7 @@ from cocogames.game.reference import mean_field
 from cocogames.game.stage import StageGame
 from cocogames.models.roi import Roi
 from test_fast import assert_same, random_instance, solve_fast
+from test_horizon_bound import _marginals
 
 
 def _in_reach(game, i, roi, horizon, ue_height=1.5):
@@ -41,14 +42,6 @@ def _in_reach(game, i, roi, horizon, ue_height=1.5):
 def _build(pos, vel, roi, hop, coverage, horizon, norm):
     return StageGame.build(pos, vel, roi, hop, coverage, settle="braking", horizon=horizon,
                            coverage_norm=norm)
-
-
-def _marginals(game, rng):
-    q = []
-    for i in range(game.n_players):
-        p = rng.random(game.n_actions) * np.asarray(game.feasible[i], float)
-        q.append(p / p.sum())
-    return q
 
 
 @pytest.mark.parametrize("coverage", ["fixed", "expected"])

@@ -10,8 +10,14 @@ from ..horizon import bounded_horizon_m
 from ..solver import LocalGame, SolverResult, StageSolver, StageTables
 from .classify import _classify_tiled_kernel, _game_cells
 from .contested import contested_cells
-from .coverage import (_fixed_coverage, _own_coverage, _own_distances, _reach_scale_kernel,
-                       _scale_coverage, _weighted_rows)
+from .coverage import (
+    _fixed_coverage,
+    _own_coverage,
+    _own_distances,
+    _reach_scale_kernel,
+    _scale_coverage,
+    _weighted_rows,
+)
 from .mean_field import _mean_field_kernel
 from .pairs import PairCache, _pair_tables
 from .rss import _to_rss, _to_ue_rss
