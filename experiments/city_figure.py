@@ -72,8 +72,8 @@ def figure(runs, path: Path) -> None:
         ax.set_title(f"n = {n}, {', '.join(f'{d:g}' for d in durations)} s")
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)  # each panel: the controllers run differ
     axes[0][0].set_ylabel("average UE RSS (dBm)")
-    axes[0][-1].legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
