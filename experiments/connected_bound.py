@@ -57,7 +57,10 @@ def connected(p, radius) -> bool:
 
 
 def _tree(p):
-    t = minimum_spanning_tree(np.triu(_dist(p) + 1e-9)).tocoo()  # +1e-9: coincident points
+    # +1 m on every pair shifts every spanning tree's weight by the same n - 1 m, so the tree
+    # is the same; it keeps the edge between coincident points, which scipy would read as
+    # no edge (it drops weights within 1e-8 of 0)
+    t = minimum_spanning_tree(np.triu(_dist(p) + 1.0, k=1)).tocoo()
     return np.stack([t.row, t.col], axis=1)
 
 
