@@ -29,6 +29,7 @@ def roi_coverage_dbm(result) -> list[float]:
     coverage the game maximises, at the positions the swarm stands at."""
     sc = result.scenario
     traj = result.trajectory
+    traj = traj[traj["kind"] == "uav"]  # the UEs' rows are receivers, not transmitters
     out = []
     for roi, (_, stage) in zip(result.rois, traj.groupby("t", sort=True), strict=False):
         cells = roi.cells_3d(sc.ues.height)
