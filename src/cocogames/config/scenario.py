@@ -54,7 +54,8 @@ class Preset:
     model; spacing: the UAVs' start-grid pitch (m); grows: whether the UEs (count and spread)
     grow with the number of UAVs at constant density (``scale``); rest_rule: the
     ``game.rest_rule`` it gives (``"absolute"`` for every preset); coverage_norm: the
-    ``game.coverage_norm`` it gives (``"reach"`` for ``city``, issue 24). A
+    ``game.coverage_norm`` it gives (``"reach"`` for ``city``, issue 24); pairwise_norm:
+    the ``game.pairwise_norm`` it gives (``"sum"``, the paper's, for every preset). A
     ``duration`` of None is computed from the swarm (``city``: :func:`city_geometry`).
     """
 
@@ -65,6 +66,7 @@ class Preset:
     grows: bool = False
     rest_rule: str = "absolute"
     coverage_norm: str = "roi"
+    pairwise_norm: str = "sum"
 
     def ue_defaults(self, n_uavs: int) -> tuple[int, tuple[float, float]]:
         """``(n_ues, spread)`` for a swarm of ``n_uavs``.
@@ -96,7 +98,7 @@ PRESETS = {
 
 #: the fields a preset decides (``section.field``); :meth:`Scenario.with_preset` clears them
 PRESET_FIELDS = ("duration", "swarm.spacing", "ues.n_ues", "ues.spread", "ues.motion",
-                 "game.rest_rule", "game.coverage_norm")
+                 "game.rest_rule", "game.coverage_norm", "game.pairwise_norm")
 
 
 @dataclass(frozen=True)
@@ -185,6 +187,9 @@ class Scenario:
             norm = "roi" if self.game.horizon == "bounded" else preset.coverage_norm
             object.__setattr__(self, "game", dataclasses.replace(self.game,
                                                                  coverage_norm=norm))
+        if self.game.pairwise_norm is None:
+            object.__setattr__(self, "game", dataclasses.replace(
+                self.game, pairwise_norm=preset.pairwise_norm))
         n_ues, spread = preset.ue_defaults(self.swarm.n_uavs)
         ues = {k: v for k, v in (("n_ues", n_ues), ("spread", spread),
                                  ("motion", preset.ue_motion))

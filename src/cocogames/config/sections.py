@@ -32,6 +32,8 @@ SETTLE_MODES = ("braking", "effort", "braking+effort", "none")
 REST_RULES = ("absolute", "relative")
 #: over which cells a player's coverage weights are normalised (GameParams.coverage_norm)
 COVERAGE_NORMS = ("roi", "reach")
+#: how a player's pairwise term is taken over its neighbours (GameParams.pairwise_norm)
+PAIRWISE_NORMS = ("sum", "mean")
 #: ``[game] keep_connected`` / ``[disk] keep_connected``: connectivity keeping (docs/connectivity.md)
 KEEP_MODES = ("none", "lmst")
 AVOIDANCE = ("orca", "none")
@@ -414,6 +416,16 @@ class GameParams:
         horizon) the factor is exactly 1: the same game as "roi". A player that reaches no
         cell keeps the factor 1. Not with ``horizon = "bounded"`` (its proven bound is on the
         unscaled term).
+    pairwise_norm : {"sum", "mean"} or None
+        How player i's pairwise term ``alpha_b psi_R(c_i, c_j)`` is taken over its
+        neighbours j in its game (issue 24; omitted = the preset's: "sum" for every preset).
+        "sum" (the paper's game, SPEC §6): the sum over N_i, so that its pull toward the
+        neighbours grows with |N_i| (4 in the paper's n = 5, about 30 in a 3-hop neighbourhood
+        at n = 1000) while the coverage term does not. "mean": the sum divided by |N_i|, the
+        average over the neighbours, as a mean-field game's interaction is the average over
+        the population (Huang, Malhamé and Caines, Commun. Inf. Syst. 2006; Lasry and Lions,
+        Jpn. J. Math. 2007), so that the balance of the two terms does not depend on how many
+        neighbours a player has (docs/city.md).
     rest_fraction : float
         The relative rule's tolerance, a fraction in [0, 1) of the payoff range (0.4: 0.02 dB
         over 0.047 dB, the median payoff range of a player's actions in the paper's stationary
@@ -484,6 +496,7 @@ class GameParams:
     rest_rule: str | None = None
     rest_fraction: float = 0.4
     coverage_norm: str | None = None
+    pairwise_norm: str | None = None
     tol: float = 1e-6
     max_sweeps: int = 200
     solver: str = "fast"
@@ -537,6 +550,8 @@ class GameParams:
               "game.rest_fraction", f"must be in [0, 1), got {self.rest_fraction}")
         if self.coverage_norm is not None:
             choice(self.coverage_norm, COVERAGE_NORMS, "game.coverage_norm")
+        if self.pairwise_norm is not None:
+            choice(self.pairwise_norm, PAIRWISE_NORMS, "game.pairwise_norm")
         check(not (self.coverage_norm == "reach" and self.horizon == "bounded"),
               "game.coverage_norm", "\"reach\" does not go with horizon = \"bounded\" (the "
               "bounded horizon's proof bounds the unscaled coverage term); use \"roi\" or "

@@ -32,6 +32,7 @@ from cocogames.config.sections import (
     COVERAGE_MODES,
     COVERAGE_NORMS,
     DEFAULT_CHANNEL,
+    PAIRWISE_NORMS,
     SETTLE_MODES,
     ChannelParams,
     GameParams,
@@ -44,8 +45,8 @@ from cocogames.models.roi import Roi
 
 from .horizon import bounded_horizon_m, horizon_drops_cells, payoff_within_horizon
 
-__all__ = ["StageGame", "candidate_points", "reach_scale", "neighbourhoods", "expected_max_coverage",
-           "horizon_mask", "payoff_at_positions"]
+__all__ = ["StageGame", "candidate_points", "reach_scale", "pair_scale", "neighbourhoods",
+           "expected_max_coverage", "horizon_mask", "payoff_at_positions"]
 
 _DEFAULT = GameParams()
 
@@ -192,6 +193,15 @@ def reach_scale(in_horizon: np.ndarray | None, weights, coverage_norm: str = "ro
     return out
 
 
+def pair_scale(neighbours, pairwise_norm: str = "sum") -> np.ndarray | None:
+    """``pairwise_norm = "mean"``'s factor on each player's pairwise sum, ``[P]``:
+    1 / |N_i| over its neighbours in the game (1 where it has none); None (every factor 1,
+    the paper's sum) with "sum"."""
+    if pairwise_norm != "mean":
+        return None
+    return np.array([1.0 / len(nb) if len(nb) else 1.0 for nb in neighbours])
+
+
 def candidate_points(uav_pos, uav_vel, accelerations, tau: float, settle: str,
                      a_brake: float | None = None):
     """Every UAV's one-stage predictions for every action, and where payoffs are evaluated.
@@ -273,6 +283,9 @@ class StageGame:
     #: ``[P]``, each player's coverage factor (``coverage_norm = "reach"``,
     #: :func:`reach_scale`; None: 1, the paper's game)
     coverage_scale: np.ndarray | None = None
+    #: ``[P]``, each player's factor on its pairwise sum (``pairwise_norm = "mean"``,
+    #: :func:`pair_scale`; None: 1, the paper's game)
+    pairwise_scale: np.ndarray | None = None
     _pair: dict = field(default_factory=dict, repr=False)
     _fixed_cov: dict = field(default_factory=dict, repr=False)
 
@@ -286,7 +299,7 @@ class StageGame:
               players=None, horizon: str | float = _DEFAULT.horizon,
               speed_limit: str = "axis", vertical=None,
               horizon_error_db: float = _DEFAULT.horizon_error_db,
-              coverage_norm: str = "roi") -> StageGame:
+              coverage_norm: str = "roi", pairwise_norm: str = "sum") -> StageGame:
         """Build the stage game from the swarm state; the defaults are the scenario's
         (:class:`~cocogames.config.sections.GameParams`), ``settle="none"``,
         ``effort_weight=0`` give the paper's plain game.
@@ -308,9 +321,12 @@ class StageGame:
             metres, as ``[game] horizon`` (:meth:`GameParams.horizon_m`, with ``channel``)
         coverage_norm : "roi" (the paper's weights) or "reach" (each player's weights
             renormalised over the cells within its horizon, :func:`reach_scale`)
+        pairwise_norm : "sum" (the paper's) or "mean" (each player's pairwise term divided
+            by its number of neighbours, :func:`pair_scale`)
         """
         choice(coverage, COVERAGE_MODES, "game.coverage")
         choice(coverage_norm, COVERAGE_NORMS, "game.coverage_norm")
+        choice(pairwise_norm, PAIRWISE_NORMS, "game.pairwise_norm")
         pos = np.asarray(uav_pos, dtype=float)
         vel = np.asarray(uav_vel, dtype=float)
         n = pos.shape[0]
@@ -329,15 +345,17 @@ class StageGame:
                                         channel, roi, evalp, np.array(feas), coast,
                                         _csr(neighbourhoods(hop_counts, hop_limit)),
                                         ue_height))
+        nbs = neighbourhoods(hop_counts, hop_limit)
         return cls(players=np.arange(n) if players is None else np.asarray(players),
                    accelerations=accels, candidates=list(cand), velocities=list(vnext),
                    eval_positions=list(evalp),
-                   feasible=feas, neighbours=neighbourhoods(hop_counts, hop_limit), fields=fields,
+                   feasible=feas, neighbours=nbs, fields=fields,
                    weights=np.asarray(roi.weights, float), coverage=coverage,
                    alpha_a=float(alpha_a), alpha_b=float(alpha_b), effort=effort,
                    coast_action=coast, channel=channel,
                    in_horizon=mask,
-                   coverage_scale=reach_scale(mask, roi.weights, coverage_norm))
+                   coverage_scale=reach_scale(mask, roi.weights, coverage_norm),
+                   pairwise_scale=pair_scale(nbs, pairwise_norm))
 
     @classmethod
     def from_local(cls, game) -> StageGame:
@@ -350,15 +368,17 @@ class StageGame:
                             _horizon_of(p, t.channel, t.roi, evalp, game.feasible,
                                         t.coast_action, game.neighbour_lists(), t.ue_height))
         fields = ue_rss_between_dbm(evalp[:, :, None, :], cells[None, None, :, :], t.channel)
+        nbs = neighbourhoods(game.hop_counts, p.hop_limit)
         return cls(players=game.members, accelerations=t.accelerations,
                    candidates=list(t.candidates[game.members]), velocities=list(game.velocities),
                    eval_positions=list(evalp), feasible=list(game.feasible),
-                   neighbours=neighbourhoods(game.hop_counts, p.hop_limit), fields=fields,
+                   neighbours=nbs, fields=fields,
                    weights=np.asarray(t.roi.weights, float), coverage=p.coverage,
                    alpha_a=float(p.alpha_a), alpha_b=float(p.alpha_b), effort=t.effort,
                    coast_action=t.coast_action, channel=t.channel,
                    in_horizon=mask, coverage_scale=reach_scale(mask, t.roi.weights,
                                                                p.coverage_norm or "roi"),
+                   pairwise_scale=pair_scale(nbs, p.pairwise_norm or "sum"),
                    energy=None if t.energy is None else t.energy[game.members])
 
     @property
@@ -404,6 +424,10 @@ class StageGame:
         """Player i's coverage factor (1 but with ``coverage_norm = "reach"``)."""
         return 1.0 if self.coverage_scale is None else float(self.coverage_scale[i])
 
+    def _pair_scale(self, i: int) -> float:
+        """Player i's factor on its pairwise sum (1 but with ``pairwise_norm = "mean"``)."""
+        return 1.0 if self.pairwise_scale is None else float(self.pairwise_scale[i])
+
     # --- payoffs ---------------------------------------------------------------------------
 
     def payoff(self, i: int, joint_actions) -> float:
@@ -417,7 +441,7 @@ class StageGame:
             r = self._cells(i)
             best = np.maximum(self.fields[i, a][r], self.fields[nb, x[nb]][:, r].max(axis=0))
             cov = best @ self.weights[r] * self._scale(i)
-        pair = sum(self.pair_table(i, j)[a, x[j]] for j in nb)
+        pair = sum(self.pair_table(i, j)[a, x[j]] for j in nb) * self._pair_scale(i)
         energy = 0.0 if self.energy is None else self.energy[i, a]
         return float(self.alpha_a * cov + self.alpha_b * pair - self.effort[a] - energy)
 
@@ -432,11 +456,12 @@ class StageGame:
                                      self.weights[r]) * self._scale(i)
 
     def expected_pairwise(self, i: int, marginals) -> np.ndarray:
-        """``sum_{j in N_i} E_{Q_j}[psi_R(c_i(a), c_j(x_j))]``, ``[A]`` dBm."""
+        """``sum_{j in N_i} E_{Q_j}[psi_R(c_i(a), c_j(x_j))]``, ``[A]`` dBm (divided by |N_i|
+        with ``pairwise_norm = "mean"``)."""
         out = np.zeros(self.n_actions)
         for j in self.neighbours[i]:
             out += self.pair_table(i, j) @ marginals[j]
-        return out
+        return out if self.pairwise_scale is None else out * self._pair_scale(i)
 
     def expected_payoffs(self, i: int, marginals) -> np.ndarray:
         """``E_{Q_-i}[M_i(a, x_-i)]`` for every action a of player i, ``[A]``.

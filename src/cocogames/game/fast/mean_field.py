@@ -97,8 +97,9 @@ def _payoffs(p, q, pay, nb, pairs, con, cdf, part, F, with_pairs, out):
                     for b in range(A):
                         acc += T[a, b] * q[j, b]
                     pw[a] += acc
+        wb = pay.alpha_b * pay.pair_scale[p]  # alpha_b exactly where the factor is 1
         for a in range(A):
-            out[a] += pay.alpha_b * pw[a] - pay.effort[a]
+            out[a] += wb * pw[a] - pay.effort[a]
 
 
 @njit(cache=True, nogil=True)

@@ -111,7 +111,11 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     if pairs is None:
         pairs = Pairs(_to_rss(_pair_tables(cand, nb), ch), np.arange(E, dtype=np.int64),
                       np.zeros(E, dtype=bool))
-    pay = Payoff(lin, tables.effort, float(params.alpha_a), float(params.alpha_b), expected)
+    deg = np.diff(nb.ptr)
+    scale = (np.where(deg > 0, 1.0 / np.maximum(deg, 1), 1.0) if params.pairwise_norm == "mean"
+             else np.ones(len(members)))
+    pay = Payoff(lin, tables.effort, float(params.alpha_a), float(params.alpha_b), expected,
+                 scale)
     t1 = time.perf_counter()
     pinned, pinned_q = game.pins()
     q, sweeps, converged, expected_payoffs = _mean_field_kernel(

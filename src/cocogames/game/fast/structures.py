@@ -110,3 +110,6 @@ class Payoff(NamedTuple):
     alpha_a: float  #: weight of the coverage term
     alpha_b: float  #: weight of the pairwise term
     expected: bool  #: coverage mode ``expected`` (add the contested cells' E[max])
+    #: ``[P]``, each player's factor on its pairwise sum (1, the paper's; 1 / |N_p| with
+    #: ``pairwise_norm = "mean"``)
+    pair_scale: np.ndarray
