@@ -161,6 +161,12 @@ def load(path: str) -> list[dict]:
         return [json.loads(line) for line in fh if line.strip()]
 
 
+def _num(v: float, digits: int) -> str:
+    """``v`` to ``digits`` decimals, or a dash where it does not apply (nan: no messages
+    under perfect information)."""
+    return "—" if not np.isfinite(v) else f"{v:.{digits}f}"
+
+
 def table(rows: list[dict], configs: list[str]) -> str:
     head = ("| configuration | seeds | settled (at rest and ≥ 4 dB) | speed last 5 s, median / max "
             "(m/s) | final RSS, mean ± std (dBm) | connected, min / mean | delivery ratio | "
@@ -178,12 +184,12 @@ def table(rows: list[dict], configs: list[str]) -> str:
 
         def mean(key, rr=r):
             v = np.array([x[key] for x in rr], float)
-            return float(np.nanmean(v))
+            return float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
         lines.append(
             f"| {c} | {len(r)} | {sum(x['settled'] for x in r)}/{len(r)} | "
             f"{np.median(sp):.2f} / {sp.max():.2f} | {rss.mean():.2f} ± {rss.std(ddof=1) if len(r) > 1 else 0:.2f} | "
             f"{min(x['min_connected'] for x in r):.2f} (mean of minima {mean('min_connected'):.2f}) "
-            f"/ {mean('mean_connected'):.3f} | {mean('delivery_ratio'):.3f} | "
+            f"/ {mean('mean_connected'):.3f} | {_num(mean('delivery_ratio'), 3)} | "
             f"{mean('info_age_s'):.3f} | {mean('decision_agreement'):.3f} |")
         diag.append(f"| {c} | {mean('churn_nbhd'):.3f} | {mean('churn_route'):.3f} | "
                     f"{mean('churn_fresh'):.3f} | {mean('churn_1hop'):.3f} | "
