@@ -1,14 +1,17 @@
 """The ``scale`` preset under the two rest rules and the two coverage norms (issue 24,
 docs/city.md): the average UE RSS and mean speed of every stage, seed 0, network information,
-one thread per run.
+one thread per run, the ``scale`` preset's other defaults.
 
     python experiments/scale_rest_check.py --uavs 1000 --duration 20 --rules relative --norms roi
     python experiments/scale_rest_check.py --uavs 256 --duration 8 --alpha-b 0 0.001
     python experiments/scale_rest_check.py --uavs 1000 --duration 60 --rules absolute --norms reach roi
+    python experiments/scale_rest_check.py --uavs 1000 --duration 30 --rules relative --pairwise mean
 
-Each run prints one JSON line: rule, norm, alpha_b, wall time, and per stage the average UE
-RSS, the ROI coverage (the game's objective: the ROI-weighted expected RSS of the best UAV at
-each cell, dBm) and the mean speed.
+``--pairwise`` defaults to the paper's sum (``game.pairwise_norm``; the preset's own default
+is "mean"); ``--set seed=1`` runs another seed. Each run prints one JSON line: rule, norm,
+pairwise norm, alpha_b, wall time, and per stage the average UE RSS, the ROI coverage (the
+game's objective: the ROI-weighted expected RSS of the best UAV at each cell, dBm) and the
+mean speed.
 """
 
 from __future__ import annotations
@@ -43,15 +46,18 @@ def roi_coverage_dbm(result) -> list[float]:
 
 
 def run(n: int, duration: float, rule: str, alpha_b: float, norm: str = "reach",
-        threads: int = 1, changes: dict | None = None) -> dict:
-    """One ``scale`` run of ``n`` UAVs under ``rule`` and coverage ``norm`` with pairwise
-    weight ``alpha_b`` and any other ``changes`` (``section__key``: value)."""
+        threads: int = 1, changes: dict | None = None, pairwise: str = "sum") -> dict:
+    """One ``scale`` run of ``n`` UAVs under ``rule``, coverage ``norm`` and ``pairwise``
+    norm with pairwise weight ``alpha_b`` and any other ``changes`` (``section__key``:
+    value)."""
     sc = scale_scenario(n, duration=duration, game__rest_rule=rule, game__alpha_b=alpha_b,
-                        game__threads=threads, game__coverage_norm=norm, **(changes or {}))
+                        game__threads=threads, game__coverage_norm=norm,
+                        game__pairwise_norm=pairwise, **(changes or {}))
     start = time.perf_counter()
     res = simulate(sc)
     m = res.metrics
-    return {"n_uavs": n, "rule": rule, "norm": norm, "alpha_b": alpha_b, **(changes or {}),
+    return {"n_uavs": n, "rule": rule, "norm": norm, "pairwise": pairwise, "alpha_b": alpha_b,
+            **(changes or {}),
             "wall_s": round(time.perf_counter() - start, 1),
             "roi_coverage_dbm": roi_coverage_dbm(res),
             "rss_dbm": m["avg_ue_rss_dbm"].round(3).tolist(),
@@ -65,6 +71,9 @@ def main(argv=None) -> None:
     ap.add_argument("--rules", nargs="+", default=["relative", "absolute"])
     ap.add_argument("--alpha-b", nargs="+", type=float, default=[0.001])
     ap.add_argument("--norms", nargs="+", default=["reach"], help="game.coverage_norm values")
+    ap.add_argument("--pairwise", nargs="+", default=["sum"],
+                    help="game.pairwise_norm values (sum: the paper's; the scale preset's "
+                         "default is mean)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                     help="other scenario keys, e.g. swarm.spacing=35")
@@ -74,8 +83,9 @@ def main(argv=None) -> None:
     for rule in args.rules:
         for norm in args.norms:
             for ab in args.alpha_b:
-                print(json.dumps(run(args.uavs, args.duration, rule, ab, norm, args.threads,
-                                     changes)), flush=True)
+                for pw in args.pairwise:
+                    print(json.dumps(run(args.uavs, args.duration, rule, ab, norm,
+                                         args.threads, changes, pw)), flush=True)
 
 
 if __name__ == "__main__":

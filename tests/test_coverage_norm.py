@@ -130,12 +130,12 @@ def test_fast_matches_reference_with_the_reach_norm(coverage):
 
 
 def test_coverage_norm_is_decided_by_the_preset_and_checked():
-    """The documented defaults: "roi" (the paper's game) for stationary, moving and scale,
-    "reach" for city, "roi" under a bounded horizon; an explicit key wins; a bad value or
+    """The documented defaults: "roi" (the paper's game) for stationary and moving, "reach"
+    for scale and city, "roi" under a bounded horizon; an explicit key wins; a bad value or
     "reach" with a bounded horizon is a one-line error naming the key."""
     assert Scenario().game.coverage_norm == "roi"
     assert Scenario(preset="moving").game.coverage_norm == "roi"
-    assert Scenario(preset="scale").game.coverage_norm == "roi"
+    assert Scenario(preset="scale").game.coverage_norm == "reach"
     assert Scenario(preset="city").game.coverage_norm == "reach"
     assert Scenario(preset="city", game=GameParams(horizon="bounded")).game.coverage_norm \
         == "roi"

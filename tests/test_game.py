@@ -328,13 +328,14 @@ def test_rest_rules_agree_at_the_optimum_and_the_relative_one_is_scale_free(smal
 
 
 def test_rest_rule_is_decided_by_the_preset_and_checked():
-    """Oracle: the documented defaults (absolute for every preset: the paper's presets and
-    scale run as before, and the city's scale invariance comes from its coverage norm), an
-    explicit key wins, and a bad value is a one-line error naming the key."""
+    """Oracle: the documented defaults (absolute for the paper's presets and the city, whose
+    scale invariance comes from its coverage norm; relative for scale, with the reach norm
+    and the mean pairwise term), an explicit key wins, and a bad value is a one-line error
+    naming the key."""
     from cocogames.config import ConfigError, Scenario
     assert Scenario().game.rest_rule == "absolute"
     assert Scenario(preset="moving").game.rest_rule == "absolute"
-    assert Scenario(preset="scale").game.rest_rule == "absolute"
+    assert Scenario(preset="scale").game.rest_rule == "relative"
     assert Scenario(preset="city").game.rest_rule == "absolute"
     assert Scenario(game=GameParams(rest_rule="relative")).game.rest_rule == "relative"
     assert Scenario(preset="city", game=GameParams(rest_rule="relative")).with_preset(

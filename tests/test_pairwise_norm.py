@@ -107,10 +107,12 @@ def test_fast_matches_reference_with_the_mean_norm(coverage):
 
 
 def test_pairwise_norm_is_decided_by_the_preset_and_checked():
-    """"sum" (the paper's game) for every preset; an explicit key wins; a bad value is a
-    one-line error naming the key."""
-    for preset in ("stationary", "moving", "scale", "city"):
+    """"sum" (the paper's game) for stationary, moving and city, "mean" for scale; an
+    explicit key wins; a bad value is a one-line error naming the key."""
+    for preset in ("stationary", "moving", "city"):
         assert Scenario(preset=preset).game.pairwise_norm == "sum"
+    assert Scenario(preset="scale").game.pairwise_norm == "mean"
+    assert Scenario(preset="scale").with_preset("stationary").game.pairwise_norm == "sum"
     assert Scenario(game=GameParams(pairwise_norm="mean")).game.pairwise_norm == "mean"
     with pytest.raises(ConfigError, match="game.pairwise_norm"):
         GameParams(pairwise_norm="median")

@@ -52,10 +52,10 @@ class Preset:
 
     duration: simulated time (s); ue_motion: a :data:`~cocogames.config.sections.UE_MOTIONS`
     model; spacing: the UAVs' start-grid pitch (m); grows: whether the UEs (count and spread)
-    grow with the number of UAVs at constant density (``scale``); rest_rule: the
-    ``game.rest_rule`` it gives (``"absolute"`` for every preset); coverage_norm: the
-    ``game.coverage_norm`` it gives (``"reach"`` for ``city``, issue 24); pairwise_norm:
-    the ``game.pairwise_norm`` it gives (``"sum"``, the paper's, for every preset). A
+    grow with the number of UAVs at constant density (``scale``); rest_rule,
+    coverage_norm, pairwise_norm: the ``game`` keys it gives (issue 24: the paper's
+    ``"absolute"``, ``"roi"``, ``"sum"`` but ``"reach"`` for ``city`` and ``"relative"``,
+    ``"reach"``, ``"mean"`` for ``scale``, docs/city.md). A
     ``duration`` of None is computed from the swarm (``city``: :func:`city_geometry`).
     """
 
@@ -91,7 +91,8 @@ class Preset:
 PRESETS = {
     "stationary": Preset("stationary", 40.0),
     "moving": Preset("moving", 80.0, ue_motion="goal_walk"),
-    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True),
+    "scale": Preset("scale", 20.0, spacing=SCALE_SPACING, grows=True, rest_rule="relative",
+                    coverage_norm="reach", pairwise_norm="mean"),
     "city": Preset("city", None, ue_motion="hotspot_walk", spacing=SCALE_SPACING, grows=True,
                    coverage_norm="reach"),
 }

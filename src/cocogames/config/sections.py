@@ -393,9 +393,11 @@ class GameParams:
         (0 breaks exact ties only), with ``rest_rule = "absolute"``.
     rest_rule : {"absolute", "relative"} or None
         How the rest tie-break's tolerance is set (issue 24; omitted = the preset's:
-        "absolute" for every preset; in the city, with ``coverage_norm = "reach"``, it
-        gains more than "relative" in each of 4 seeds, and on scale at n = 1000 "relative"
-        keeps the UAVs moving but lowers the coverage, docs/city.md). "absolute":
+        "absolute" for stationary, moving and city, where with ``coverage_norm = "reach"``
+        it gains more than "relative" in each of 4 seeds; "relative" for scale, where with
+        the reach norm and ``pairwise_norm = "mean"`` 256 and 1000 UAVs keep improving the
+        coverage while they slow down, and the absolute rule rests them within 5 s,
+        docs/city.md). "absolute":
         ``rest_tolerance_db`` dB, the rule before issue 24. "relative": ``rest_fraction``
         times the player's own payoff range in its local game (max - min of its expected
         payoff over its feasible actions: what its own actions can change); invariant to the
@@ -404,8 +406,8 @@ class GameParams:
         "Large swarms that coordinate", docs/city.md).
     coverage_norm : {"roi", "reach"} or None
         Over which cells a player's coverage term is averaged (issue 24; omitted = the
-        preset's: "roi" for stationary, moving and scale, "reach" for city; docs/city.md has
-        the measurements behind each). "roi" (the
+        preset's: "roi" for stationary and moving, "reach" for scale and city; docs/city.md
+        has the measurements behind each). "roi" (the
         paper's game): the ROI weights as they are, normalised over the whole ROI, so that
         under a coverage horizon what one UAV's action changes shrinks as 1/n when the ROI
         grows with the swarm. "reach": player p's coverage is multiplied by 1 / (the ROI
@@ -418,7 +420,8 @@ class GameParams:
         unscaled term).
     pairwise_norm : {"sum", "mean"} or None
         How player i's pairwise term ``alpha_b psi_R(c_i, c_j)`` is taken over its
-        neighbours j in its game (issue 24; omitted = the preset's: "sum" for every preset).
+        neighbours j in its game (issue 24; omitted = the preset's: "sum" for stationary,
+        moving and city, "mean" for scale).
         "sum" (the paper's game, SPEC §6): the sum over N_i, so that its pull toward the
         neighbours grows with |N_i| (4 in the paper's n = 5, about 30 in a 3-hop neighbourhood
         at n = 1000) while the coverage term does not. "mean": the sum divided by |N_i|, the
