@@ -164,10 +164,42 @@ def performance() -> str:
         if c["group"] == "local" and p.get("part") == "total":
             parts.append(f"| {p['solver']} | `{p['coverage']}` | {p['neighbours']} | "
                          f"{p['cells']} | {_fmt(c['median_s'] * 1e3)} |")
+    parts += _twin_cases(bench)
     parts += ["", "## Whole runs", "", "| case | median (s) |", "|---|---|"]
     parts += [f"| `{c['name']}` | {_fmt(c['median_s'])} |" for c in bench["cases"]
               if c["group"] == "run"]
     return "\n".join(parts) + "\n"
+
+
+#: the groups timed beside a twin run in the same process: (group, what, the twin's key in
+#: ``params``, what the twin is)
+TWINS = (("city", "`city` preset, first stages of dispersal", "roi_s",
+          "the paper's weights (`coverage_norm = \"roi\"`)"),
+         ("connectivity", "keeping the LMST links (`keep_connected = \"lmst\"`)", "without_s",
+          "without"),
+         ("negotiation", "negotiation rounds (`[information] negotiation_rounds`)", "without_s",
+          "without"),
+         ("executor", "games in worker processes (`executor = \"processes\"`)", "threads_s",
+          "threads"))
+
+
+def _twin_cases(bench: dict) -> list[str]:
+    """The whole-stage cases timed beside a twin (``scale`` unless said), as table rows."""
+    rows = [c for c in bench["cases"] if c["group"] in {g for g, *_ in TWINS}]
+    if not rows:
+        return []
+    out = ["", "## Options and scenarios, each beside a twin run", "",
+           "Stages 1–3 after the first (medians, seconds), each timed beside a twin run in the "
+           "same process that differs in one key (`scale` preset, network information, unless "
+           "said):", "", "| case | what | median (s) | twin | twin median (s) | ratio |",
+           "|---|---|---|---|---|---|"]
+    for group, what, key, twin in TWINS:
+        for c in rows:
+            if c["group"] == group and key in c["params"]:
+                t = c["params"][key]
+                out.append(f"| `{c['name']}` | {what} | {_fmt(c['median_s'])} | {twin} | "
+                           f"{_fmt(t)} | {c['median_s'] / t:.2f}× |")
+    return out
 
 
 #: the performance targets the stage game was built to (the project's, not measured):

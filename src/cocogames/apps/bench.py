@@ -237,15 +237,21 @@ def _swarm_simulator(n: int, coverage: str = "default", channel: dict | None = N
     return Simulator(sc)
 
 
+def _timed_twins(sims: list, repeats: int) -> list[list[dict]]:
+    """Stage 0 of every simulator of ``sims`` (untimed: its compile and start), then
+    ``repeats`` timed stages of each (:func:`_timed_step`), per simulator."""
+    for sim in sims:
+        _timed_step(sim)
+    return [[_timed_step(sim) for _ in range(repeats)] for sim in sims]
+
+
 def connectivity_case(n: int, repeats: int) -> Case:
     """Stages 1 .. ``repeats`` of the ``scale`` preset with ``n`` UAVs keeping their LMST
     links (:data:`CONNECTIVITY_BENCH`, after its stage 0), timed whole; ``params`` carry the
     same stages' times without it, from a twin run in the same process (the keep rule's cost
     is the difference: it runs inside the controller's stage)."""
     sims = [_swarm_simulator(n, game=CONNECTIVITY_BENCH), _swarm_simulator(n)]
-    for sim in sims:
-        _timed_step(sim)
-    runs = [[_timed_step(sim) for _ in range(repeats)] for sim in sims]
+    runs = _timed_twins(sims, repeats)
     without = float(np.median([r["total"] for r in runs[1]]))
     params = dict(n_uavs=n, **CONNECTIVITY_BENCH, without_s=without)
     return Case("connectivity", f"connectivity/n{n}", params, [r["total"] for r in runs[0]])
@@ -257,9 +263,7 @@ def negotiation_case(n: int, repeats: int) -> Case:
     negotiation's share (its rounds' games and messages, ``Simulator.timings``) and the same
     stages' times without negotiation, from a twin run in the same process."""
     sims = [_swarm_simulator(n, information=NEGOTIATION_BENCH), _swarm_simulator(n)]
-    for sim in sims:
-        _timed_step(sim)
-    runs = [[_timed_step(sim) for _ in range(repeats)] for sim in sims]
+    runs = _timed_twins(sims, repeats)
     params = dict(n_uavs=n, **NEGOTIATION_BENCH,
                   negotiation_s=float(np.median([r["negotiation"] for r in runs[0]])),
                   without_s=float(np.median([r["total"] for r in runs[1]])))
@@ -276,9 +280,7 @@ def executor_case(n: int, repeats: int) -> Case:
     sims = [Simulator(scale_scenario(n).replace(game__executor=kind, game__threads=2))
             for kind in ("processes", "threads")]
     try:
-        for sim in sims:
-            _timed_step(sim)
-        runs = [[_timed_step(sim) for _ in range(repeats)] for sim in sims]
+        runs = _timed_twins(sims, repeats)
     finally:
         for sim in sims:
             sim.controller.executor.close()
@@ -296,9 +298,7 @@ def city_case(n: int, repeats: int) -> Case:
     from cocogames.sim import Simulator
     base = Scenario(preset="city", swarm=SwarmParams(n_uavs=n))
     sims = [Simulator(base), Simulator(base.replace(game__coverage_norm="roi"))]
-    for sim in sims:
-        _timed_step(sim)
-    runs = [[_timed_step(sim) for _ in range(repeats)] for sim in sims]
+    runs = _timed_twins(sims, repeats)
     params = dict(n_uavs=n, preset="city", coverage_norm=base.game.coverage_norm,
                   n_cells=runs[0][-1]["n_cells"],
                   roi_s=float(np.median([r["total"] for r in runs[1]])))
