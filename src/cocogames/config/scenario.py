@@ -181,16 +181,12 @@ class Scenario:
             object.__setattr__(self, "information", dataclasses.replace(
                 info, period=self.stage_period if info.period is None else info.period,
                 max_age=3.0 * self.stage_period if info.max_age is None else info.max_age))
-        if self.game.rest_rule is None:
-            object.__setattr__(self, "game", dataclasses.replace(self.game,
-                                                                 rest_rule=preset.rest_rule))
-        if self.game.coverage_norm is None:  # "bounded" horizons keep the unscaled term
-            norm = "roi" if self.game.horizon == "bounded" else preset.coverage_norm
-            object.__setattr__(self, "game", dataclasses.replace(self.game,
-                                                                 coverage_norm=norm))
-        if self.game.pairwise_norm is None:
-            object.__setattr__(self, "game", dataclasses.replace(
-                self.game, pairwise_norm=preset.pairwise_norm))
+        decided = {k: getattr(preset, k) for k in ("rest_rule", "coverage_norm", "pairwise_norm")
+                   if getattr(self.game, k) is None}
+        if "coverage_norm" in decided and self.game.horizon == "bounded":
+            decided["coverage_norm"] = "roi"  # "bounded" horizons keep the unscaled term
+        if decided:
+            object.__setattr__(self, "game", dataclasses.replace(self.game, **decided))
         n_ues, spread = preset.ue_defaults(self.swarm.n_uavs)
         ues = {k: v for k, v in (("n_ues", n_ues), ("spread", spread),
                                  ("motion", preset.ue_motion))

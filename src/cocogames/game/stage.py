@@ -193,13 +193,14 @@ def reach_scale(in_horizon: np.ndarray | None, weights, coverage_norm: str = "ro
     return out
 
 
-def pair_scale(neighbours, pairwise_norm: str = "sum") -> np.ndarray | None:
+def pair_scale(n_neighbours, pairwise_norm: str = "sum") -> np.ndarray | None:
     """``pairwise_norm = "mean"``'s factor on each player's pairwise sum, ``[P]``:
-    1 / |N_i| over its neighbours in the game (1 where it has none); None (every factor 1,
-    the paper's sum) with "sum"."""
+    1 / |N_i| from ``n_neighbours`` ``[P]``, each player's number of neighbours in the game
+    (1 where it has none); None (every factor 1, the paper's sum) with "sum". Both solvers
+    use it."""
     if pairwise_norm != "mean":
         return None
-    return np.array([1.0 / len(nb) if len(nb) else 1.0 for nb in neighbours])
+    return 1.0 / np.maximum(np.asarray(n_neighbours, dtype=float), 1.0)
 
 
 def candidate_points(uav_pos, uav_vel, accelerations, tau: float, settle: str,
@@ -338,14 +339,13 @@ class StageGame:
         fields = ue_rss_between_dbm(evalp[:, :, None, :], cells[None, None, :, :], channel)
         effort = (effort_weight * np.einsum("ak,ak->a", accels, accels) if "effort" in settle
                   else np.zeros(len(accels)))
+        nbs = neighbourhoods(hop_counts, hop_limit)
         mask = horizon_mask(evalp, np.array(feas), coast, cells,
                             _horizon_of(GameParams(horizon=horizon, coverage=coverage,
                                                    alpha_a=alpha_a,
                                                    horizon_error_db=horizon_error_db),
                                         channel, roi, evalp, np.array(feas), coast,
-                                        _csr(neighbourhoods(hop_counts, hop_limit)),
-                                        ue_height))
-        nbs = neighbourhoods(hop_counts, hop_limit)
+                                        _csr(nbs), ue_height))
         return cls(players=np.arange(n) if players is None else np.asarray(players),
                    accelerations=accels, candidates=list(cand), velocities=list(vnext),
                    eval_positions=list(evalp),
@@ -355,7 +355,7 @@ class StageGame:
                    coast_action=coast, channel=channel,
                    in_horizon=mask,
                    coverage_scale=reach_scale(mask, roi.weights, coverage_norm),
-                   pairwise_scale=pair_scale(nbs, pairwise_norm))
+                   pairwise_scale=pair_scale([len(nb) for nb in nbs], pairwise_norm))
 
     @classmethod
     def from_local(cls, game) -> StageGame:
@@ -378,7 +378,7 @@ class StageGame:
                    coast_action=t.coast_action, channel=t.channel,
                    in_horizon=mask, coverage_scale=reach_scale(mask, t.roi.weights,
                                                                p.coverage_norm or "roi"),
-                   pairwise_scale=pair_scale(nbs, p.pairwise_norm or "sum"),
+                   pairwise_scale=pair_scale([len(nb) for nb in nbs], p.pairwise_norm or "sum"),
                    energy=None if t.energy is None else t.energy[game.members])
 
     @property

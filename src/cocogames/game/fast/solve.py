@@ -8,6 +8,7 @@ import numpy as np
 
 from ..horizon import bounded_horizon_m
 from ..solver import LocalGame, SolverResult, StageSolver, StageTables
+from ..stage import pair_scale
 from .classify import _classify_tiled_kernel, _game_cells
 from .contested import contested_cells
 from .coverage import (
@@ -111,11 +112,9 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
     if pairs is None:
         pairs = Pairs(_to_rss(_pair_tables(cand, nb), ch), np.arange(E, dtype=np.int64),
                       np.zeros(E, dtype=bool))
-    deg = np.diff(nb.ptr)
-    scale = (np.where(deg > 0, 1.0 / np.maximum(deg, 1), 1.0) if params.pairwise_norm == "mean"
-             else np.ones(len(members)))
+    scale = pair_scale(np.diff(nb.ptr), params.pairwise_norm or "sum")
     pay = Payoff(lin, tables.effort, float(params.alpha_a), float(params.alpha_b), expected,
-                 scale)
+                 np.ones(len(members)) if scale is None else scale)
     t1 = time.perf_counter()
     pinned, pinned_q = game.pins()
     q, sweeps, converged, expected_payoffs = _mean_field_kernel(
