@@ -2,6 +2,7 @@
 
 import json
 
+import pytest
 from click.testing import CliRunner
 
 from cocogames.apps import bench
@@ -139,7 +140,7 @@ def test_bench_times_altitude_decisions():
                           a2g_local=((8, 100),), a2g_swarm=(4,),
                           altitude_local=((1, 1000, "fixed"),), altitude_swarm=(4,),
                           altitude_estimate=(8,), altitude_fast_local=((8, 100, "fixed"),),
-                          altitude_fast_swarm=(4,), city=())
+                          altitude_fast_swarm=(4,), altitude_fast_swarm_a2g=(4,), city=())
     alt = {c["name"]: c for c in res["cases"] if c["group"] == "altitude"}
     names = {c["name"] for c in res["cases"]}
     fast = {f"altitude/{k}/fast/{ch}/{x}" for ch in ("log_distance", "al_hourani-urban")
@@ -189,3 +190,34 @@ def test_bench_times_the_city_beside_its_paper_weights_twin():
     assert case.params["roi_s"] > 0 and case.params["n_cells"] > 0 and len(case.times_s) == 1
     res = {"cases": [case.to_dict()]}
     assert "`city` stage" in bench.markdown_summary(res)
+
+
+def test_bench_runs_only_the_groups_named_and_checkpoints_after_every_case():
+    """Oracle: the suite's own bookkeeping (no timing asserted). With ``groups`` only those
+    groups' cases run; the checkpoint sees the cases one by one, marked incomplete, and the
+    final result is the last checkpoint's cases, marked complete. An unknown group is one
+    line naming it, before anything is timed."""
+    seen = []
+    res = bench.run_bench(quick=True, repeats=1, neighbours=(1,), cells=(100,), swarm=(4,),
+                          groups=["swarm", "city"], city=(8,),
+                          checkpoint=lambda r: seen.append(r))
+    assert {c["group"] for c in res["cases"]} == {"swarm", "city"}
+    assert res["complete"] is True and res["groups"] == ["swarm", "city"]
+    assert [len(r["cases"]) for r in seen] == list(range(1, len(res["cases"]) + 1))
+    assert all(r["complete"] is False for r in seen)
+    assert [c["name"] for c in seen[-1]["cases"]] == [c["name"] for c in res["cases"]]
+    with pytest.raises(ValueError, match="unknown bench group 'swarms'"):
+        bench.run_bench(quick=True, groups=["swarms"])
+    res = CliRunner().invoke(main, ["bench", "--quick", "--groups", "local,nope"])
+    assert res.exit_code == 2
+    assert "unknown bench group 'nope'" in res.output and "Traceback" not in res.output
+
+
+def test_bench_json_is_replaced_whole(tmp_path):
+    """Oracle: the file's content. write_json leaves either the old file or the new one,
+    never a temporary beside it."""
+    path = tmp_path / "b.json"
+    bench.write_json({"a": 1}, path)
+    bench.write_json({"a": 2}, path)
+    assert json.loads(path.read_text()) == {"a": 2}
+    assert [p.name for p in tmp_path.iterdir()] == ["b.json"]

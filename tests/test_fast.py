@@ -338,15 +338,15 @@ def test_a_horizon_that_drops_no_cell_gives_the_same_floats_as_none():
 def test_pair_cache_gives_the_same_floats_as_computing_each_table():
     """Oracle: the tables computed afresh (no cache). Tables kept by content and reused in
     another game, in the other orientation or after eviction are the same floats, so the
-    answers do not depend on which game (or thread) computed a table first; numpy's log10 of
+    answers do not depend on which game (or thread) computed a table first; numpy's log of
     an element does not depend on its position in the array (the cache's premise)."""
     from cocogames.config import ChannelParams
     from cocogames.game.fast import PairCache, _pair_store, _to_rss
     rng = np.random.default_rng(0)
     x = rng.uniform(1.0, 400.0, 5003)
-    whole = np.log10(x)
+    whole = np.log(x)
     for start, length in [(0, 1), (3, 7), (11, 49), (100, 2401), (4000, 1003)]:
-        np.testing.assert_array_equal(np.log10(x[start:start + length].copy()),
+        np.testing.assert_array_equal(np.log(x[start:start + length].copy()),
                                       whole[start:start + length])
     ch = ChannelParams()
     evalp = np.ascontiguousarray(rng.normal(0, 30, (6, 49, 3)))

@@ -41,9 +41,12 @@ caches excluded), reported as median, min and max wall time in seconds:
     n = 1000 stage is not timed (~7e10 RSS evaluations); ``altitude/swarm/n1000/estimate``
     times one local game of it and multiplies by n (``params["estimate"]``). With the fast
     solver: the local stage at ``|N_i| = 8``, 1000 cells (``fixed`` in the quick suite; both
-    modes in the full one), and (full suite) the ``scale`` preset's n = 1000 stage, each under
-    the log-distance and the Al-Hourani urban UE channel (``altitude/local/fast/...``,
-    ``altitude/swarm/fast/...``; ``params["twin"]`` names the planar case).
+    modes in the full one), each under the log-distance and the Al-Hourani urban UE channel
+    (``altitude/local/fast/...``), and (full suite) the ``scale`` preset's stage at n = 1000
+    under the log-distance channel and at n = 256 under Al-Hourani's
+    (``altitude/swarm/fast/...``; ``params["twin"]`` names the planar case). The Al-Hourani
+    n = 1000 stage is left out: one of its stages took more than 10 minutes on the 2-core
+    machine of docs/speed.md, and the whole suite would not finish in a session.
 ``run``
     The wall time of the default ``coco run`` (``simulate(Scenario())``, 41 stages), with the
     fast and (full suite) the reference solver; and ``run/default/fresh_cache``: the same run
@@ -71,6 +74,10 @@ caches excluded), reported as median, min and max wall time in seconds:
     bytes written (``params["bytes"]``); the target is :data:`EXPORT_TARGET_S`. A format whose
     extra is not installed is left out (``params`` of no case; the CLI says so).
 
+``coco bench --groups swarm,city`` runs only the groups named (:data:`GROUPS`). With
+``--json`` the file is rewritten after every case, marked ``"complete": false`` until the
+suite ends, so an interrupted suite keeps what it timed.
+
 Benchmarks are not tests: nothing here passes or fails on a time.
 """
 
@@ -91,7 +98,7 @@ __all__ = ["Case", "altitude_estimate_case", "local_instance", "local_stage_time
            "swarm_stage", "swarm_case", "fit_scaling", "plot_scaling", "format_table",
            "format_parts", "fresh_cache_run", "PAPER_STAGE_S", "FULL", "QUICK", "PARTS",
            "FIT_RANGE", "export_case", "EXPORT_SIZE", "EXPORT_TARGET_S", "negotiation_case",
-           "connectivity_case", "NEGOTIATION_BENCH", "executor_case", "city_case"]
+           "connectivity_case", "NEGOTIATION_BENCH", "executor_case", "city_case", "GROUPS"]
 
 #: the paper's "under 50 ms for most cases" per stage (C++, 3-8 UAVs)
 PAPER_STAGE_S = 0.050
@@ -104,14 +111,20 @@ FULL = dict(neighbours=(1, 2, 4, 8, 16, 32), cells=(100, 1000, 10000),
                                        (1, 1000, "expected")), altitude_swarm=(8, 64),
             altitude_estimate=(1000,), altitude_fast_local=((8, 1000, "fixed"),
                                                             (8, 1000, "expected")),
-            altitude_fast_swarm=(1000,), negotiation=(8, 256, 1000),
+            altitude_fast_swarm=(1000,), altitude_fast_swarm_a2g=(256,),
+            negotiation=(8, 256, 1000),
             connectivity=(8, 256, 1000), executor=(1000,), city=(1000,))
 QUICK = dict(neighbours=(1, 8), cells=(1000,), swarm=(8, 64, 256), swarm_coverage=("default",),
              swarm_max={}, isolate=False, reference_neighbours=(1,), run=True,
              run_reference=False, repeats=3, export=True, a2g_local=((8, 1000),), a2g_swarm=(),
              altitude_local=((1, 1000, "fixed"),), altitude_swarm=(), altitude_estimate=(),
              altitude_fast_local=((8, 1000, "fixed"),), altitude_fast_swarm=(),
+             altitude_fast_swarm_a2g=(),
              negotiation=(8,), connectivity=(8,), executor=(), city=(64,))
+
+#: the suite's groups, in the order it runs them (``run_bench(groups=...)``, ``--groups``)
+GROUPS = ("local", "swarm", "channel", "altitude", "run", "negotiation", "connectivity",
+          "executor", "city", "export")
 
 #: the connectivity cases' setting (``[game]``): keeping the LMST links (docs/connectivity.md)
 CONNECTIVITY_BENCH = {"keep_connected": "lmst"}
@@ -493,7 +506,7 @@ def altitude_estimate_case(n: int, repeats: int) -> Case:
 
 
 def run_bench(quick: bool = False, repeats: int | None = None, progress: Callable | None = None,
-              **overrides) -> dict:
+              groups=None, checkpoint: Callable | None = None, **overrides) -> dict:
     """Run the suite; returns the JSON-ready result (``cases``, ``scaling``, ``machine``).
 
     Parameters
@@ -502,21 +515,34 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
     repeats : timed repeats per case (default 7, quick 3); the swarm case at n >= 1000 uses
         at most 3
     progress : called with each finished :class:`Case`
+    groups : the groups to run (:data:`GROUPS`; default all); an unknown name is a
+        ``ValueError`` naming it
+    checkpoint : called after each case with the result so far (``"complete": False``), as
+        :func:`write_json` can write it
     overrides : replace entries of the configuration (``neighbours``, ``cells``, ``swarm``,
         ``reference_neighbours``, ``run``, ``run_reference``)
     """
     cfg = dict(QUICK if quick else FULL)
     cfg.update(overrides)
+    chosen = check_groups(groups)
+    for key, group in _GROUP_KEYS.items():
+        if group not in chosen:
+            cfg[key] = () if key not in ("run", "export") else False
     reps = int(repeats if repeats is not None else cfg["repeats"])
     cases: list[Case] = []
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
     def done(case):
         cases.append(case)
         if progress is not None:
             progress(case)
+        if checkpoint is not None:
+            checkpoint(_result(quick, started, chosen, cases, {}, complete=False))
 
     local = [(m, 1000) for m in cfg["neighbours"]]
     local += [(8, r) for r in cfg["cells"] if (8, r) not in local]
+    if "local" not in chosen:
+        local = []
     for solver in ("fast", "reference"):
         for coverage in ("fixed", "expected"):
             for m, r in local:
@@ -536,7 +562,7 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
                 done(Case("local", f"local/{tag}/total", dict(params, part="total"),
                           list(t.sum(axis=1))))
     swarm_series = []
-    for coverage in cfg["swarm_coverage"]:
+    for coverage in (cfg["swarm_coverage"] if "swarm" in chosen else ()):
         sizes = [n for n in cfg["swarm"] if n <= cfg.get("swarm_max", {}).get(coverage, n)]
         if not sizes:
             continue
@@ -611,7 +637,8 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
                                 else f"channel/local/{tag_a2g}/{coverage}/N{m}/R{r}/total"))
             done(Case("altitude", f"altitude/local/fast/{tag_ch}/{coverage}/N{m}/R{r}/total",
                       params, list(t.sum(axis=1))))
-        for n in cfg.get("altitude_fast_swarm", ()):
+        for n in cfg.get("altitude_fast_swarm" if channel is None
+                         else "altitude_fast_swarm_a2g", ()):
             sim = _swarm_simulator(n, channel=channel, altitude=True, solver="fast")
             first = _timed_step(sim)["total"]
             runs = [_timed_step(sim) for _ in range(min(reps, 3))]
@@ -655,8 +682,40 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
             continue
         scaling[series[0].params["coverage"]] = fit_scaling(
             [c.params["n_uavs"] for c in series], [c.median_s for c in series])
+    return _result(quick, started, chosen, cases, scaling, complete=True)
+
+
+#: the configuration keys of each group but ``local`` and ``swarm``, which
+#: :func:`run_bench` skips itself
+_GROUP_KEYS = {"a2g_local": "channel", "a2g_swarm": "channel", "altitude_local": "altitude",
+               "altitude_swarm": "altitude", "altitude_estimate": "altitude",
+               "altitude_fast_local": "altitude", "altitude_fast_swarm": "altitude",
+               "altitude_fast_swarm_a2g": "altitude", "run": "run",
+               "negotiation": "negotiation", "connectivity": "connectivity",
+               "executor": "executor", "city": "city", "export": "export"}
+
+
+def check_groups(groups) -> tuple[str, ...]:
+    """The groups named (every group for None), in :data:`GROUPS` order; ``ValueError``
+    naming the first unknown one."""
+    if groups is None:
+        return GROUPS
+    names = [g.strip() for g in groups if g.strip()]
+    for g in names:
+        if g not in GROUPS:
+            raise ValueError(f"unknown bench group {g!r}: choose from {', '.join(GROUPS)}")
+    if not names:
+        raise ValueError(f"no bench group named: choose from {', '.join(GROUPS)}")
+    return tuple(g for g in GROUPS if g in names)
+
+
+def _result(quick, started, chosen, cases, scaling, complete) -> dict:
+    """The JSON-ready result of the cases timed so far."""
     return {
         "quick": bool(quick),
+        "complete": bool(complete),  # False: the suite was still running (or stopped)
+        "groups": list(chosen),
+        "started_utc": started,
         "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "processor": platform.processor(), "cpu_count": os.cpu_count()},
@@ -708,9 +767,13 @@ def describe_fit(cov: str, sc: dict) -> str:
 
 
 def write_json(result: dict, path) -> Path:
+    """Write ``result`` to ``path`` whole or not at all (a temporary file beside it, renamed
+    over it): a suite stopped while it writes a checkpoint leaves the previous one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result, indent=2))
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(result, indent=2))
+    os.replace(tmp, path)
     return path
 
 

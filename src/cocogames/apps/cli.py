@@ -476,7 +476,10 @@ def export(run_dir, fmt, out, force):
               help="Draw stage time vs swarm size (log-log) into this PNG (or .pdf, .svg).")
 @click.option("--repeats", type=click.IntRange(min=1),
               help="Timed repeats per case, after one warm-up.  [default: 7, quick 3]")
-def bench(quick, full, json_path, plot_path, repeats):
+@click.option("--groups", metavar="G1,G2,...",
+              help="Only these groups of cases (local, swarm, channel, altitude, run, "
+                   "negotiation, connectivity, executor, city, export).  [default: all]")
+def bench(quick, full, json_path, plot_path, repeats, groups):
     """Time the stage game: one UAV's local stage, whole-swarm stages, the default run, and
     coco export of a 1000-UAV, 21-stage run (its time and size).
 
@@ -486,7 +489,9 @@ def bench(quick, full, json_path, plot_path, repeats):
     a fresh process per case), and the stage time's growth exponent (log-log fit over n =
     1000..10 000 in the full suite, over every size in --quick). The full suite's swarms go
     up to 10 000 UAVs. Timings depend on the machine and its load; nothing passes or fails on
-    them. The --json and --plot paths are checked before anything is timed.
+    them. The --json and --plot paths are checked before anything is timed; the --json file
+    is rewritten after every case ("complete": false until the suite ends), so a stopped
+    suite keeps what it timed.
     """
     from rich.console import Console
     from rich.table import Table
@@ -508,10 +513,17 @@ def bench(quick, full, json_path, plot_path, repeats):
         check_output_file(json_path, (".json",), "--json file")
     if plot_path is not None:
         check_output_file(plot_path, (".png", ".pdf", ".svg"), "--plot file")
+    from cocogames.apps.bench import check_groups
+    try:
+        chosen = check_groups(None if groups is None else groups.split(","))
+    except ValueError as e:
+        raise click.BadParameter(str(e), param_hint="--groups") from None
     err = Console(stderr=True)
-    result = run_bench(quick=quick, repeats=repeats,
+    result = run_bench(quick=quick, repeats=repeats, groups=chosen,
                        progress=lambda c: err.print(f"  {escape(c.name)}: "
-                                                    f"{1e3 * c.median_s:.2f} ms"))
+                                                    f"{1e3 * c.median_s:.2f} ms"),
+                       checkpoint=(None if json_path is None
+                                   else lambda r: write_json(r, json_path)))
     table = Table(title="coco bench (wall time, ms)", header_style="bold")
     table.add_column("case", no_wrap=True)
     for col in ("median", "min", "max", "50 ms / median"):

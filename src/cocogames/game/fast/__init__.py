@@ -46,8 +46,10 @@ shifts, so :class:`FastResult` reports the same diagnostics as the reference. (T
 ``StageGame.expected_payoffs`` stays the reference's, constants included.)
 
 The per-cell loops are compiled with numba (``nogil``); RSS values are computed from
-distances in one vectorised numpy ``log10`` call per array (0.9 ns a value, against 7 ns in a
-scalar compiled loop). Measured (docs/performance.md): one UAV's local stage, |N_i| = 8, 1000
+distances in one vectorised numpy natural-log call per array (``log10 x = ln x / ln 10``; on a
+machine with AVX-512 numpy's SIMD ``log10`` took 0.9 ns a value against 7 ns in a scalar
+compiled loop; on one with AVX2 only, as in docs/speed.md's 2026-12-18 tables, ``log10`` takes
+8.2 ns and ``log`` 4.1 ns). Measured (docs/performance.md): one UAV's local stage, |N_i| = 8, 1000
 cells, 49 actions, 1.9 ms (``fixed``) and 4.6 ms (``expected``) against 14 ms and 2.0 s on
 the reference path.
 

@@ -127,8 +127,8 @@ def _contested(cls, cells, cand, own, nb, nbd, expected):
     distances: own candidates' distances, the neighbours that matter there and their
     candidates' distances (``expected``), and ``mcoast`` (``[C]`` m), the distance of the
     nearest coasting neighbour (``fixed``). Distances are clamped to d0; :func:`_to_rss`
-    turns them into dBm in one vectorised call (numpy's SIMD log10 is ~8x faster than a
-    scalar loop). Returns ``(contested, mcoast)``.
+    turns them into dBm in one vectorised call (numpy's natural log, half the cost of its
+    log10 or of a scalar loop's). Returns ``(contested, mcoast)``.
 
     Cells the exact test (:func:`_refine`) finds dropped or own-only are re-marked in
     ``cls`` (0 or 1), so call this before summing the own-only cells."""

@@ -71,7 +71,7 @@ class PairCache:
     ``max_tables`` slots (19 kB each with 49 actions; pages are touched only when used),
     reused first in, first out. Thread-safe. A table comes out with the same floats whichever
     game computed it: distances are computed element-wise, the transpose is exact, and
-    numpy's ``log10`` does not depend on an element's position in its array
+    numpy's ``log`` does not depend on an element's position in its array
     (``tests/test_fast.py`` checks both)."""
 
     def __init__(self, max_tables: int = 16384):

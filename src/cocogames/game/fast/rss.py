@@ -13,16 +13,23 @@ from numba import njit
 from cocogames.config.sections import ChannelParams
 from cocogames.models.channel import ue_rss_dbm
 
+#: ``1 / ln 10``: ``log10 x = ln x / ln 10``. numpy's natural log costs half its log10 (4.1
+#: against 8.2 ns an element on the machine of docs/speed.md), and the RSS tables are most of
+#: the fast solver's transcendental calls; the two differ by a few ulp, far inside the
+#: solvers' 1e-9 agreement
+_INV_LN10 = 1.0 / math.log(10.0)
+
 
 def _to_rss(d, ch: ChannelParams) -> np.ndarray:
     """dBm from distances already clamped to d0 (``inf`` -> ``-inf``), in place: the
-    reference's ``T0 - L0 - 10 n log10(d / d0)`` without its temporaries."""
+    reference's ``T0 - L0 - 10 n log10(d / d0)`` without its temporaries, through the natural
+    log (:data:`_INV_LN10`)."""
     d = np.asarray(d, dtype=float)
     if ch.ref_distance_m != 1.0:
         d /= ch.ref_distance_m
     with np.errstate(divide="ignore"):
-        np.log10(d, out=d)
-    d *= 10.0 * ch.exponent
+        np.log(d, out=d)
+    d *= 10.0 * ch.exponent * _INV_LN10
     np.subtract(ch.tx_power_dbm - ch.ref_loss_db, d, out=d)
     return d
 
@@ -37,8 +44,8 @@ def _to_ue_rss(d, ch: ChannelParams, gap: float, eq: bool = False) -> np.ndarray
     if eq:
         d = np.asarray(d, dtype=float)
         with np.errstate(divide="ignore"):
-            np.log10(d, out=d)
-        d *= 20.0
+            np.log(d, out=d)
+        d *= 20.0 * _INV_LN10
         np.subtract(_eq_constant_dbm(ch), d, out=d)
         return d
     if ch.ue_model == "log_distance":
