@@ -79,7 +79,7 @@ class PairCache:
         self._lock = threading.Lock()
         self._ids: dict = {}
         self._slot: dict = {}
-        self._owner = np.full(self.max_tables, -1, dtype=np.int64)  # each slot's key, -1: none
+        self._owner: list = [None] * self.max_tables
         self._store: np.ndarray | None = None
         self._next = 0
         self.hits = 0
@@ -96,76 +96,66 @@ class PairCache:
     def _reset(self, A: int) -> None:
         self._ids.clear()
         self._slot.clear()
-        self._owner = np.full(self.max_tables, -1, dtype=np.int64)
+        self._owner = [None] * self.max_tables
         self._store = np.empty((self.max_tables, A, A))
         self._next = 0
 
     def tables(self, evalp: np.ndarray, pu: np.ndarray, pv: np.ndarray,
                ch: ChannelParams) -> np.ndarray:
         """The tables of the pairs ``(pu[k], pv[k])`` of ``evalp`` ``[n, A, 3]``,
-        ``[K, A, A]`` dBm. A pair's key is one integer (the two rows' numbers, smaller
-        first), so the lookups are one list comprehension, not a loop of tuples."""
+        ``[K, A, A]`` dBm."""
         A = evalp.shape[1]
+        K = len(pu)
         tag = (ch.tx_power_dbm, ch.ref_loss_db, ch.exponent, ch.ref_distance_m)
         rows = [(tag, evalp[u].tobytes()) for u in range(evalp.shape[0])]
-        pu = np.asarray(pu, dtype=np.int64)
-        pv = np.asarray(pv, dtype=np.int64)
+        slots = np.empty(K, dtype=np.int64)
+        flip = np.zeros(K, dtype=bool)
+        missing = []
         with self._lock:
             if self._store is None or self._store.shape[1] != A or \
                     len(self._ids) > 4 * self.max_tables:
                 self._reset(A)
-            known = self._ids
-            ids = np.array([known.get(row, -1) for row in rows], dtype=np.int64)
-            for u in np.flatnonzero(ids < 0):
-                ids[u] = known[rows[u]] = len(known)
-            a, b = ids[pu], ids[pv]
-            flip = a > b
-            keys = (np.minimum(a, b) << 32 | np.maximum(a, b)).tolist()
-            get = self._slot.get
-            slots = np.array([get(k, -1) for k in keys], dtype=np.int64)
-            missing = np.flatnonzero(slots < 0)
-            if len(missing):  # the kept tables copied out (the store may be reused), the rest
-                out = np.empty((len(keys), A, A))  # computed below
-                hit = np.flatnonzero(slots >= 0)
-                out[hit] = self._store[slots[hit]]
-            else:
-                out = self._store[slots]
-            self.hits += len(keys) - len(missing)
+            ids = []
+            for row in rows:
+                i = self._ids.get(row)
+                if i is None:
+                    i = self._ids[row] = len(self._ids)
+                ids.append(i)
+            for k in range(K):
+                a, b = ids[pu[k]], ids[pv[k]]
+                f = a > b
+                flip[k] = f
+                t = self._slot.get((b, a) if f else (a, b))
+                if t is None:
+                    missing.append(k)
+                    slots[k] = -1
+                else:
+                    slots[k] = t
+            out = self._store[np.maximum(slots, 0)]
+            self.hits += K - len(missing)
             self.misses += len(missing)
-        if len(missing):
-            out[missing] = _to_rss(_pair_store(evalp, pu[missing], pv[missing],
-                                               ch.ref_distance_m), ch)
-        h = flip & (slots >= 0)
-        if h.any():
+        if missing:
+            m = np.asarray(missing, dtype=np.int64)
+            out[m] = _to_rss(_pair_store(evalp, np.asarray(pu, np.int64)[m],
+                                         np.asarray(pv, np.int64)[m], ch.ref_distance_m), ch)
+        hit = slots >= 0
+        if hit.any():
+            h = flip & hit
             out[h] = out[h].transpose(0, 2, 1)
-        if len(missing):
+        if missing:
             with self._lock:
                 if self._store is not None and self._store.shape[1] == A:
-                    self._keep(keys, out, flip, missing.tolist())
+                    for k in missing:
+                        a, b = ids[pu[k]], ids[pv[k]]
+                        key = (b, a) if a > b else (a, b)
+                        if key in self._slot:
+                            continue
+                        s = self._next
+                        self._next = (s + 1) % self.max_tables
+                        old = self._owner[s]
+                        if old is not None:
+                            self._slot.pop(old, None)
+                        self._owner[s] = key
+                        self._slot[key] = s
+                        self._store[s] = out[k].T if a > b else out[k]
         return out
-
-    def _keep(self, keys: list, tables: np.ndarray, flip: np.ndarray, which: list) -> None:
-        """Store ``tables[i]`` under ``keys[i]`` for i in ``which`` (``flip[i]``: stored
-        transposed, smaller row first), first in, first out; a key already kept (by another
-        thread, or earlier in ``which``) is left as it is, and at most ``max_tables`` are
-        kept. Call with the lock held."""
-        slot = self._slot
-        first: dict = {}
-        for i in which:
-            key = keys[i]
-            if key not in slot and key not in first:
-                first[key] = i
-        if not first:
-            return
-        rows = np.fromiter(first.values(), dtype=np.int64, count=len(first))
-        rows = rows[:self.max_tables]  # more would wrap round onto this call's own slots
-        new = np.asarray(list(first)[:len(rows)], dtype=np.int64)
-        at = (self._next + np.arange(len(rows))) % self.max_tables
-        self._next = int(at[-1] + 1) % self.max_tables
-        for old in self._owner[at][self._owner[at] >= 0].tolist():
-            slot.pop(old, None)
-        self._owner[at] = new
-        slot.update(zip(new.tolist(), at.tolist(), strict=True))
-        f = flip[rows]
-        self._store[at[~f]] = tables[rows[~f]]
-        self._store[at[f]] = tables[rows[f]].transpose(0, 2, 1)
