@@ -241,8 +241,9 @@ RUN_ELSEWHERE = {
 #: checked against click below) and other tools' commands
 NOT_RUN = {
     "coco reproduce --trials 20 --out runs/reproduce": "the full reproduction, about an hour",
-    "coco bench --full --json docs/bench.json --plot docs/scaling.png": "the full suite, ~12 min",
-    "coco bench --json docs/bench.json --plot docs/scaling.png": "the full suite, ~12 min",
+    "coco bench --full --json docs/bench.json --plot docs/scaling.png": "the full suite, ~35 min",
+    "coco bench --json docs/bench.json --plot docs/scaling.png": "the full suite, ~35 min",
+    "coco bench --full --groups swarm,city --json /tmp/b.json": "part of the full suite, ~15 min",
     "pytest benchmarks --benchmark-enable --benchmark-only": "timings, never judged",
     "pip install 'cocogames[ns3]'": "an install", "pip install 'cocogames[mcap,rerun]'": "an install",
     "ros2 bag info runs/demo/rosbag2": "ROS 2", "ros2 bag play runs/demo/rosbag2": "ROS 2",

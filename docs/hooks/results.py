@@ -191,14 +191,14 @@ def _twin_cases(bench: dict) -> list[str]:
     out = ["", "## Options and scenarios, each beside a twin run", "",
            "Stages 1–3 after the first (medians, seconds), each timed beside a twin run in the "
            "same process that differs in one key (`scale` preset, network information, unless "
-           "said):", "", "| case | what | median (s) | twin | twin median (s) | ratio |",
-           "|---|---|---|---|---|---|"]
+           "said):", "", "| case | what | median (s) | twin | twin median (s) |",
+           "|---|---|---|---|---|"]
     for group, what, key, twin in TWINS:
         for c in rows:
             if c["group"] == group and key in c["params"]:
                 t = c["params"][key]
                 out.append(f"| `{c['name']}` | {what} | {_fmt(c['median_s'])} | {twin} | "
-                           f"{_fmt(t)} | {c['median_s'] / t:.2f}× |")
+                           f"{_fmt(t)} |")
     return out
 
 
