@@ -277,3 +277,27 @@ def test_data_term_alone_converges_to_the_least_squares_fit():
         a, _ = cc.integrate_adaptation(a, np.zeros((1, 3, 3)), Lam, lam, None, gamma=1.0,
                                        zeta=0.0, adapt_gain=1.0, a_min=0.01, h=0.1)
     np.testing.assert_allclose(a, a_true, atol=1e-6)
+
+
+def test_the_first_points_cell_is_voronoi_assigns_bit_for_bit():
+    """Oracle: :func:`voronoi_assign` (the ``[R, n]`` argmin). The cells of point 0 are the
+    same, ties included: points on a lattice of the cells' pitch, so that many cells are
+    equidistant from two or four points (ties go to point 0), points on top of each other, one
+    point alone (every cell), and random layouts, in 2D and 3D positions."""
+    rng = np.random.default_rng(3)
+    g = np.arange(-20.0, 20.0, 1.0) + 0.5
+    cells = np.column_stack([a.ravel() for a in np.meshgrid(g, g)])
+    cases = [np.array([[0.0, 0.0]]),
+             np.array([[0.0, 0.0], [0.0, 0.0], [3.0, 0.0]]),
+             np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [-2.0, 0.0], [0.0, -2.0]]),
+             np.array([[1.0, 1.0], [3.0, 1.0], [1.0, 3.0], [3.0, 3.0], [-1.0, -1.0]])]
+    cases += [rng.integers(-10, 10, (int(k), 2)).astype(float) for k in rng.integers(2, 40, 20)]
+    cases += [rng.normal(0, 8, (int(k), 3)) for k in rng.integers(2, 40, 20)]
+    ties = 0
+    for pts in cases:
+        want = cc.voronoi_assign(cells, pts) == 0
+        np.testing.assert_array_equal(cc.voronoi_cell_of_first(cells, pts), want)
+        d2 = ((cells[:, None, :] - pts[None, :, :2]) ** 2).sum(-1)
+        ties += int(((d2[:, 1:] == d2[:, :1]) & want[:, None]).any(axis=1).sum())
+    assert ties > 0  # the lattice cases hold cells that point 0 wins on a tie
+    assert cc.voronoi_cell_of_first(cells, cases[0]).all()

@@ -167,7 +167,7 @@ def _integrate_own(a_hat: np.ndarray, F: np.ndarray, Lam: np.ndarray, lam: np.nd
 def _own_cell(cells: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``[R]`` bool: the ROI cells nearest to point 0 of ``points`` (its grid Voronoi cell; ties
     go to point 0). With one point it is every cell."""
-    return cc.voronoi_assign(cells, points) == 0
+    return cc.voronoi_cell_of_first(cells, points)
 
 
 def _centroid(cells: np.ndarray, phi: np.ndarray, area: float) -> tuple[float, np.ndarray]:

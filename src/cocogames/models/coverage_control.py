@@ -26,10 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 __all__ = [
     "gaussian_density",
     "voronoi_assign",
+    "voronoi_cell_of_first",
     "cell_moments",
     "locational_cost",
     "GaussianBasis",
@@ -79,6 +81,39 @@ def voronoi_assign(cells: np.ndarray, robots: np.ndarray) -> np.ndarray:
     p = np.asarray(robots, dtype=float)[:, :2]
     d2 = ((c[:, None, :] - p[None, :, :]) ** 2).sum(axis=-1)
     return np.argmin(d2, axis=1)
+
+
+def voronoi_cell_of_first(cells: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``[R]`` bool: the cells of point 0's grid Voronoi cell, ``voronoi_assign(cells, points)
+    == 0`` (ties go to point 0), without the ``[R, n]`` distance array: a cell is point 0's
+    unless some other point is strictly nearer, and the other points are tried nearest to
+    point 0 first, so a cell outside its Voronoi cell is usually ruled out by one of the first
+    few (its Voronoi neighbours). The distances are the same floats as
+    :func:`voronoi_assign`'s (``dx² + dy²``), so the cells are the same. With one point it is
+    every cell."""
+    c = np.ascontiguousarray(np.asarray(cells, dtype=float)[:, :2])
+    p = np.ascontiguousarray(np.asarray(points, dtype=float)[:, :2])
+    return _first_cell_kernel(c, p)
+
+
+@njit(cache=True, nogil=True)
+def _first_cell_kernel(cells, points):
+    """:func:`voronoi_cell_of_first` on contiguous ``[R, 2]`` and ``[n, 2]`` arrays."""
+    m = points.shape[0]
+    x0, y0 = points[0, 0], points[0, 1]
+    gap = np.empty(max(m - 1, 0))
+    for j in range(1, m):
+        gap[j - 1] = (points[j, 0] - x0) ** 2 + (points[j, 1] - y0) ** 2
+    order = np.argsort(gap, kind="mergesort") + 1
+    out = np.ones(cells.shape[0], dtype=np.bool_)
+    for r in range(cells.shape[0]):
+        cx, cy = cells[r, 0], cells[r, 1]
+        d0 = (cx - x0) ** 2 + (cy - y0) ** 2
+        for j in order:
+            if (cx - points[j, 0]) ** 2 + (cy - points[j, 1]) ** 2 < d0:
+                out[r] = False
+                break
+    return out
 
 
 def _own_density(density: np.ndarray, owner: np.ndarray) -> np.ndarray:
