@@ -66,8 +66,8 @@ def figure(runs, path: Path) -> None:
             if not ms:
                 continue
             mean = pd.concat([m.set_index("t")["avg_ue_rss_dbm"] for m in ms], axis=1).mean(axis=1)
-            ax.plot(mean.index, mean.to_numpy(), label=f"{ctrl} ({len(ms)} seed"
-                    f"{'s' if len(ms) > 1 else ''})")
+            ax.plot(mean.index, mean.to_numpy(), color=f"C{_ORDER.get(ctrl, 3)}",
+                    label=f"{ctrl} ({len(ms)} seed{'s' if len(ms) > 1 else ''})")
         durations = sorted({s["duration_s"] for s, _ in runs if s["n_uavs"] == n})
         ax.set_title(f"n = {n}, {', '.join(f'{d:g}' for d in durations)} s")
         ax.set_xlabel("t (s)")
