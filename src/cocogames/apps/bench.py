@@ -527,22 +527,20 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
     chosen = check_groups(groups)
     for key, group in _GROUP_KEYS.items():
         if group not in chosen:
-            cfg[key] = () if key not in ("run", "export") else False
+            cfg[key] = ()  # nothing to time (``run`` and ``export`` read it as false)
     reps = int(repeats if repeats is not None else cfg["repeats"])
     cases: list[Case] = []
-    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    meta = _meta(quick, chosen)
 
     def done(case):
         cases.append(case)
         if progress is not None:
             progress(case)
         if checkpoint is not None:
-            checkpoint(_result(quick, started, chosen, cases, {}, complete=False))
+            checkpoint(_result(meta, cases, {}, complete=False))
 
     local = [(m, 1000) for m in cfg["neighbours"]]
     local += [(8, r) for r in cfg["cells"] if (8, r) not in local]
-    if "local" not in chosen:
-        local = []
     for solver in ("fast", "reference"):
         for coverage in ("fixed", "expected"):
             for m, r in local:
@@ -562,7 +560,7 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
                 done(Case("local", f"local/{tag}/total", dict(params, part="total"),
                           list(t.sum(axis=1))))
     swarm_series = []
-    for coverage in (cfg["swarm_coverage"] if "swarm" in chosen else ()):
+    for coverage in cfg["swarm_coverage"]:
         sizes = [n for n in cfg["swarm"] if n <= cfg.get("swarm_max", {}).get(coverage, n)]
         if not sizes:
             continue
@@ -682,12 +680,12 @@ def run_bench(quick: bool = False, repeats: int | None = None, progress: Callabl
             continue
         scaling[series[0].params["coverage"]] = fit_scaling(
             [c.params["n_uavs"] for c in series], [c.median_s for c in series])
-    return _result(quick, started, chosen, cases, scaling, complete=True)
+    return _result(meta, cases, scaling, complete=True)
 
 
-#: the configuration keys of each group but ``local`` and ``swarm``, which
-#: :func:`run_bench` skips itself
-_GROUP_KEYS = {"a2g_local": "channel", "a2g_swarm": "channel", "altitude_local": "altitude",
+#: the configuration keys that say what each group times (emptied for a group not chosen)
+_GROUP_KEYS = {"neighbours": "local", "cells": "local", "swarm_coverage": "swarm",
+               "a2g_local": "channel", "a2g_swarm": "channel", "altitude_local": "altitude",
                "altitude_swarm": "altitude", "altitude_estimate": "altitude",
                "altitude_fast_local": "altitude", "altitude_fast_swarm": "altitude",
                "altitude_fast_swarm_a2g": "altitude", "run": "run",
@@ -709,21 +707,24 @@ def check_groups(groups) -> tuple[str, ...]:
     return tuple(g for g in GROUPS if g in names)
 
 
-def _result(quick, started, chosen, cases, scaling, complete) -> dict:
-    """The JSON-ready result of the cases timed so far."""
+def _meta(quick, chosen) -> dict:
+    """What a result says of the suite itself, read once when it starts."""
     return {
         "quick": bool(quick),
-        "complete": bool(complete),  # False: the suite was still running (or stopped)
         "groups": list(chosen),
-        "started_utc": started,
-        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "processor": platform.processor(), "cpu_count": os.cpu_count()},
         "commit": _commit(),  # the git commit that was timed (issue 28; None outside a checkout)
         "paper_stage_s": PAPER_STAGE_S,
-        "cases": [c.to_dict() for c in cases],
-        "scaling": scaling,
     }
+
+
+def _result(meta, cases, scaling, complete) -> dict:
+    """The JSON-ready result of the cases timed so far."""
+    return {**meta, "complete": bool(complete),  # False: still running (or stopped)
+            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "cases": [c.to_dict() for c in cases], "scaling": scaling}
 
 
 def format_table(result: dict) -> list[tuple[str, str, str, str, str]]:

@@ -498,6 +498,7 @@ def bench(quick, full, json_path, plot_path, repeats, groups):
 
     from cocogames.apps.bench import (
         PARTS,
+        check_groups,
         describe_fit,
         format_parts,
         format_table,
@@ -513,7 +514,6 @@ def bench(quick, full, json_path, plot_path, repeats, groups):
         check_output_file(json_path, (".json",), "--json file")
     if plot_path is not None:
         check_output_file(plot_path, (".png", ".pdf", ".svg"), "--plot file")
-    from cocogames.apps.bench import check_groups
     try:
         chosen = check_groups(None if groups is None else groups.split(","))
     except ValueError as e:

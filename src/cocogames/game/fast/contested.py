@@ -128,7 +128,7 @@ def _contested(cls, cells, cand, own, nb, nbd, expected):
     candidates' distances (``expected``), and ``mcoast`` (``[C]`` m), the distance of the
     nearest coasting neighbour (``fixed``). Distances are clamped to d0; :func:`_to_rss`
     turns them into dBm in one vectorised call (numpy's natural log, half the cost of its
-    log10 or of a scalar loop's). Returns ``(contested, mcoast)``.
+    log10 or of a compiled scalar log10 loop's). Returns ``(contested, mcoast)``.
 
     Cells the exact test (:func:`_refine`) finds dropped or own-only are re-marked in
     ``cls`` (0 or 1), so call this before summing the own-only cells."""
