@@ -1,11 +1,17 @@
 """docs/city.md's figure and table from a finished (or interrupted) ``coco sweep
 experiments/city.toml`` folder: the average UE RSS against time, one panel per swarm size, one
 line per controller (seed 0, or the mean over the seeds run), written to OUT/city.png, and on
-standard output a table of the summary fields of every run that finished (time to 90 % of the gain, UAVs at rest, stage times):
+standard output a table of the summary fields of every run that finished (time to 90 % of the gain, UAVs at rest, stage times), and a second one of who moved (below):
 
     python experiments/city_figure.py runs/city --out docs
 
 Several sweep folders may be given (their finished runs are pooled).
+
+The second table, one row per run, says how many UAVs end more than 100 m from where they
+started (first and last stage of ``trajectory.parquet``), their median displacement, and how many
+UAVs had an ROI cell within their coverage horizon at t = 0 (3D distance from the start position
+to the cell centres, ``game.horizon_m``; the ROI rebuilt from the run's ``config.toml``), with how
+many of those moved.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 _FIELDS = (("initial_avg_ue_rss_dbm", "start RSS (dBm)", 1, 2),
@@ -27,20 +34,58 @@ _FIELDS = (("initial_avg_ue_rss_dbm", "start RSS (dBm)", 1, 2),
 _ORDER = {"coco": 0, "disk": 1, "lloyd": 2}
 
 
-def finished_runs(root: Path) -> list[tuple[dict, pd.DataFrame]]:
-    """(summary, metrics) of every run under ``root/runs`` that wrote its summary."""
+def finished_runs(root: Path) -> list[tuple[dict, pd.DataFrame, Path]]:
+    """(summary, metrics, run folder) of every run under ``root/runs`` that wrote its
+    summary."""
     out = []
     for summary in sorted((root / "runs").glob("*/seed-*/summary.json")):
         s = json.loads(summary.read_text())
         if s.get("partial"):
             continue
-        out.append((s, pd.read_parquet(summary.parent / "metrics.parquet")))
+        out.append((s, pd.read_parquet(summary.parent / "metrics.parquet"), summary.parent))
     return out
+
+
+def in_reach_at_start(folder: Path) -> np.ndarray:
+    """``[n]`` bool: UAV i has an ROI cell within its coverage horizon at t = 0 (3D distance
+    from its start position to the cell centres), the run rebuilt from its config.toml."""
+    from cocogames.config.scenario import load_scenario
+    from cocogames.sim.simulator import Simulator
+    from cocogames.world.ues import roi_of
+    sc = load_scenario(folder / "config.toml")
+    sim = Simulator(sc, warm_up=False)
+    cells = roi_of(sc, sim.ues.pos[:, :2]).cells_3d(sc.ues.height)
+    h2 = sc.game.horizon_m(sc.channel) ** 2
+    return np.array([(((cells - p) ** 2).sum(axis=1) <= h2).any() for p in sim.uav_pos])
+
+
+def displacement_m(folder: Path) -> np.ndarray:
+    """``[n]`` m: each UAV's horizontal distance from its first to its last position."""
+    t = pd.read_parquet(folder / "trajectory.parquet")
+    u = t[t["kind"] == "uav"]
+    first = u[u["t"] == u["t"].min()].set_index("id")[["x", "y"]].sort_index()
+    last = u[u["t"] == u["t"].max()].set_index("id")[["x", "y"]].sort_index()
+    return np.hypot(*(last - first).to_numpy().T)
+
+
+def movement_table(runs) -> str:
+    """One row per run: who had the city within reach at the start, and who moved."""
+    lines = ["| n | controller | seed | ROI cell in reach at t = 0 | moved > 100 m | "
+             "moved, of those in reach | moved, of those not | median displacement (m) |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for s, _, folder in sorted(runs, key=lambda r: (r[0]["n_uavs"], _ORDER.get(r[0]["controller"], 3),
+                                                     r[0]["seed"])):
+        near, d = in_reach_at_start(folder), displacement_m(folder)
+        moved = d > 100.0
+        lines.append(f"| {s['n_uavs']} | {s['controller']} | {s['seed']} | {near.sum()} | "
+                     f"{moved.sum()} | {(moved & near).sum()} of {near.sum()} | "
+                     f"{(moved & ~near).sum()} of {(~near).sum()} | {np.median(d):.0f} |")
+    return "\n".join(lines) + "\n"
 
 
 def table(runs) -> str:
     """One row per (n, controller) of the mean over its seeds."""
-    rows = pd.DataFrame([s for s, _ in runs])
+    rows = pd.DataFrame([s for s, *_ in runs])
     head = "| n | controller | seeds | " + " | ".join(label for _, label, _, _ in _FIELDS) + " |"
     lines = [head, "|" + "---:|---|---:|" + "---:|" * len(_FIELDS)]
     rows["order"] = rows["controller"].map(_ORDER)
@@ -58,17 +103,17 @@ def figure(runs, path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    sizes = sorted({s["n_uavs"] for s, _ in runs})
+    sizes = sorted({s["n_uavs"] for s, *_ in runs})
     fig, axes = plt.subplots(1, len(sizes), figsize=(4.2 * len(sizes), 3.4), squeeze=False)
     for ax, n in zip(axes[0], sizes):
-        for ctrl in sorted({s["controller"] for s, _ in runs}, key=_ORDER.get):
-            ms = [m for s, m in runs if s["n_uavs"] == n and s["controller"] == ctrl]
+        for ctrl in sorted({s["controller"] for s, *_ in runs}, key=_ORDER.get):
+            ms = [m for s, m, _ in runs if s["n_uavs"] == n and s["controller"] == ctrl]
             if not ms:
                 continue
             mean = pd.concat([m.set_index("t")["avg_ue_rss_dbm"] for m in ms], axis=1).mean(axis=1)
             ax.plot(mean.index, mean.to_numpy(), color=f"C{_ORDER.get(ctrl, 3)}",
                     label=f"{ctrl} ({len(ms)} seed{'s' if len(ms) > 1 else ''})")
-        durations = sorted({s["duration_s"] for s, _ in runs if s["n_uavs"] == n})
+        durations = sorted({s["duration_s"] for s, *_ in runs if s["n_uavs"] == n})
         ax.set_title(f"n = {n}, {', '.join(f'{d:g}' for d in durations)} s")
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
@@ -89,6 +134,7 @@ def main(argv=None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     figure(runs, args.out / "city.png")
     print(table(runs))
+    print(movement_table(runs))
 
 
 if __name__ == "__main__":
