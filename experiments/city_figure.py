@@ -7,11 +7,10 @@ standard output a table of the summary fields of every run that finished (time t
 
 Several sweep folders may be given (their finished runs are pooled).
 
-The second table, one row per run, says how many UAVs end more than 100 m from where they
-started (first and last stage of ``trajectory.parquet``), their median displacement, and how many
-UAVs had an ROI cell within their coverage horizon at t = 0 (3D distance from the start position
-to the cell centres, ``game.horizon_m``; the ROI rebuilt from the run's ``config.toml``), with how
-many of those moved.
+The second table, one row per run, says how many UAVs had an ROI cell within their coverage
+horizon at t = 0, the first stage at which any UAV has one and the first at which any UAV flies,
+how many UAVs end more than 100 m from where they started (of those in reach at t = 0 and of the
+others), and their median displacement (see :func:`movement`).
 """
 
 from __future__ import annotations
@@ -46,40 +45,63 @@ def finished_runs(root: Path) -> list[tuple[dict, pd.DataFrame, Path]]:
     return out
 
 
-def in_reach_at_start(folder: Path) -> np.ndarray:
-    """``[n]`` bool: UAV i has an ROI cell within its coverage horizon at t = 0 (3D distance
-    from its start position to the cell centres), the run rebuilt from its config.toml."""
+def _stages(folder: Path):
+    """(t, UAV positions ``[n, 3]``, UAV horizontal speeds ``[n]``, UE positions ``[m, 2]``) of
+    every recorded stage of a run, in time order."""
+    traj = pd.read_parquet(folder / "trajectory.parquet")
+    for t, g in traj.groupby("t", sort=True):
+        uav = g[g["kind"] == "uav"].sort_values("id")
+        ue = g[g["kind"] == "ue"].sort_values("id")
+        yield (float(t), uav[["x", "y", "z"]].to_numpy(), np.hypot(uav["vx"], uav["vy"]).to_numpy(),
+               ue[["x", "y"]].to_numpy())
+
+
+def movement(folder: Path) -> dict:
+    """Who had the city within reach, and who moved, in one run: ``in_reach`` ``[n]`` bool
+    (an ROI cell within the UAV's coverage horizon at t = 0: 3D distance from its position to
+    the cell centres, ``game.horizon_m``, the stage's ROI rebuilt from the run's config.toml and
+    the UEs' recorded positions), ``displacement`` ``[n]`` m (first to last stage,
+    horizontal), ``first_reach_t`` (the first stage at which any UAV has an ROI cell in reach)
+    and ``first_move_t`` (the first stage at which any UAV flies faster than 0.5 m/s); None
+    where there is none."""
     from cocogames.config.scenario import load_scenario
-    from cocogames.sim.simulator import Simulator
     from cocogames.world.ues import roi_of
     sc = load_scenario(folder / "config.toml")
-    sim = Simulator(sc, warm_up=False)
-    cells = roi_of(sc, sim.ues.pos[:, :2]).cells_3d(sc.ues.height)
     h2 = sc.game.horizon_m(sc.channel) ** 2
-    return np.array([(((cells - p) ** 2).sum(axis=1) <= h2).any() for p in sim.uav_pos])
-
-
-def displacement_m(folder: Path) -> np.ndarray:
-    """``[n]`` m: each UAV's horizontal distance from its first to its last position."""
-    t = pd.read_parquet(folder / "trajectory.parquet")
-    u = t[t["kind"] == "uav"]
-    first = u[u["t"] == u["t"].min()].set_index("id")[["x", "y"]].sort_index()
-    last = u[u["t"] == u["t"].max()].set_index("id")[["x", "y"]].sort_index()
-    return np.hypot(*(last - first).to_numpy().T)
+    out = {"first_reach_t": None, "first_move_t": None}
+    first = last = None
+    for t, uav, speed, ue in _stages(folder):
+        if first is None:
+            first = uav
+        last = uav
+        if out["first_move_t"] is None and (speed > 0.5).any():
+            out["first_move_t"] = t
+        if out["first_reach_t"] is None or "in_reach" not in out:
+            cells = roi_of(sc, ue).cells_3d(sc.ues.height)
+            near = np.array([(((cells - p) ** 2).sum(axis=1) <= h2).any() for p in uav])
+            out.setdefault("in_reach", near)
+            if near.any() and out["first_reach_t"] is None:
+                out["first_reach_t"] = t
+    out["displacement"] = np.hypot(*(last - first)[:, :2].T)
+    return out
 
 
 def movement_table(runs) -> str:
-    """One row per run: who had the city within reach at the start, and who moved."""
-    lines = ["| n | controller | seed | ROI cell in reach at t = 0 | moved > 100 m | "
-             "moved, of those in reach | moved, of those not | median displacement (m) |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|"]
-    for s, _, folder in sorted(runs, key=lambda r: (r[0]["n_uavs"], _ORDER.get(r[0]["controller"], 3),
-                                                     r[0]["seed"])):
-        near, d = in_reach_at_start(folder), displacement_m(folder)
+    """One row per run: who had the city within reach at the start, who moved, and when."""
+    lines = ["| n | controller | seed | ROI cell in reach at t = 0 | first t with an ROI cell in "
+             "reach (s) | first t a UAV flies > 0.5 m/s (s) | moved > 100 m | moved, of those in "
+             "reach at t = 0 | moved, of the others | median displacement (m) |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for s, _, folder in sorted(runs, key=lambda r: (r[0]["n_uavs"],
+                                                     _ORDER.get(r[0]["controller"], 3), r[0]["seed"])):
+        m = movement(folder)
+        near, d = m["in_reach"], m["displacement"]
         moved = d > 100.0
+        when = ["—" if m[k] is None else f"{m[k]:g}" for k in ("first_reach_t", "first_move_t")]
         lines.append(f"| {s['n_uavs']} | {s['controller']} | {s['seed']} | {near.sum()} | "
-                     f"{moved.sum()} | {(moved & near).sum()} of {near.sum()} | "
-                     f"{(moved & ~near).sum()} of {(~near).sum()} | {np.median(d):.0f} |")
+                     f"{when[0]} | {when[1]} | {moved.sum()} | {(moved & near).sum()} of "
+                     f"{near.sum()} | {(moved & ~near).sum()} of {(~near).sum()} | "
+                     f"{np.median(d):.0f} |")
     return "\n".join(lines) + "\n"
 
 
