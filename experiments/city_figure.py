@@ -69,18 +69,18 @@ def movement(folder: Path) -> dict:
     sc = load_scenario(folder / "config.toml")
     h2 = sc.game.horizon_m(sc.channel) ** 2
     out = {"first_reach_t": None, "first_move_t": None}
-    first = last = None
-    for t, uav, speed, ue in _stages(folder):
-        if first is None:
+    for k, (t, uav, speed, ue) in enumerate(_stages(folder)):
+        if k == 0:
             first = uav
         last = uav
         if out["first_move_t"] is None and (speed > 0.5).any():
             out["first_move_t"] = t
-        if out["first_reach_t"] is None or "in_reach" not in out:
+        if out["first_reach_t"] is None:  # the ROI is rebuilt only until a UAV reaches it
             cells = roi_of(sc, ue).cells_3d(sc.ues.height)
             near = np.array([(((cells - p) ** 2).sum(axis=1) <= h2).any() for p in uav])
-            out.setdefault("in_reach", near)
-            if near.any() and out["first_reach_t"] is None:
+            if k == 0:
+                out["in_reach"] = near
+            if near.any():
                 out["first_reach_t"] = t
     out["displacement"] = np.hypot(*(last - first)[:, :2].T)
     return out
