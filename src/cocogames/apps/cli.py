@@ -664,10 +664,15 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
 @click.option("--seeds", default=None, metavar="N|LIST",
               help="Seeds instead of the file's: N (0..N-1) or a comma-separated list.")
 @_batch_options("runs/<file name>-<timestamp>")
+@click.option("--checkpoint-every", "checkpoint_every", type=click.FloatRange(min=0),
+              default=600.0, show_default=True, metavar="SECONDS",  # CHECKPOINT_EVERY_S
+              help="How often a running run saves its state (0: never), so that --resume "
+                   "continues it after a kill instead of starting it over.")
 @click.option("--yes", "-y", is_flag=True,
               help="Run even if the preflight estimate says it will take over half an hour.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
-def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, yes, quiet):
+def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoint_every, yes,
+                  quiet):
     """Run every variant of SWEEP.toml over its seeds and make the tables and figures it
     declares.
 
@@ -680,7 +685,10 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, yes, qui
     written under OUT/runs/<variant>/seed-<s>/ in the format of `coco run`; OUT/summary.csv
     has one row per run, OUT/tables.md and OUT/tables.json the tables, OUT/<figure>.png the
     figures. Ctrl-C (or SIGTERM) starts no new run and keeps every finished run (exit status
-    130); --resume then continues.
+    130); --resume then continues. A run that has taken longer than --checkpoint-every has
+    saved its state next to its folder (OUT/runs/<variant>/.seed-<s>.checkpoint): --resume
+    continues it from there, even after a kill or a power cut, and it is removed once the run
+    is written.
     """
     import os
 
@@ -707,7 +715,8 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, yes, qui
         "sweep", console, quiet, out,
         lambda progress, on_plan, stop: run_sweep(
             definition, out, seeds=seeds, workers=workers, ray=ray_address, resume=resume,
-            progress=progress, on_plan=on_plan, stop=stop))
+            progress=progress, on_plan=on_plan, stop=stop,
+            checkpoint_every_s=checkpoint_every))
     resumed = f" ({counts['skipped']} already complete)" if counts["skipped"] else ""
     click.echo(f"{counts['done']} runs done{resumed}, {counts['failed']} failed, "
                f"in {result.wall_time_s:.0f} s")
@@ -730,6 +739,7 @@ def _run_batch(command: str, console, quiet: bool, out, start):
 
     counts = {"done": 0, "failed": 0, "skipped": 0, "redone": 0, "planned": 0}
     redone = []
+    resumed = []
     columns = _progress_columns(TextColumn("runs · {task.fields[failed]} failed"))
     try:
         with stop_on_signals("interrupted: starting no new run; the running ones drop their "
@@ -748,6 +758,8 @@ def _run_batch(command: str, console, quiet: bool, out, start):
                 counts["skipped"] += outcome.skipped
                 if outcome.redone:
                     redone.append(outcome)
+                if outcome.resumed_from:
+                    resumed.append(outcome)
                 if not outcome.ok:  # shown even with --quiet
                     if quiet:
                         click.echo(f"failed {outcome.spec.label}: {outcome.error}", err=True)
@@ -758,7 +770,7 @@ def _run_batch(command: str, console, quiet: bool, out, start):
 
             result = start(progress, on_plan, stop)
     except Interrupted as exc:
-        _say_redone(redone, command)
+        _say_redone(redone, command, resumed)
         finished = sum(o.ok for o in exc.outcomes)
         left = exc.remaining + exc.cancelled + exc.partial
         kept = f"{_runs(finished, 'finished run')} kept in {out}"
@@ -774,7 +786,7 @@ def _run_batch(command: str, console, quiet: bool, out, start):
             click.echo(f"interrupted: every run finished ({kept}); the same command with "
                        "--resume only aggregates them", err=True)
         raise SystemExit(EXIT_INTERRUPTED) from None
-    _say_redone(redone, command)
+    _say_redone(redone, command, resumed)
     return result, counts
 
 
@@ -782,7 +794,12 @@ def _runs(n: int, what: str = "run") -> str:
     return f"{n} {what}" if n == 1 else f"{n} {what}s"
 
 
-def _say_redone(redone, command: str = "reproduce") -> None:
+def _say_redone(redone, command: str = "reproduce", resumed=()) -> None:
+    if resumed:
+        first = resumed[0]
+        more = f" and {len(resumed) - 1} more" if len(resumed) > 1 else ""
+        click.echo(f"continued {_runs(len(resumed))} from their checkpoints: "
+                   f"{first.spec.label} from stage {first.resumed_from}{more}", err=True)
     if redone:
         first = redone[0]
         more = f" and {len(redone) - 1} more" if len(redone) > 1 else ""

@@ -72,6 +72,14 @@ class GameExecutor(ABC):
     def close(self) -> None:
         """Release what the executor holds (workers, connections); called once per run."""
 
+    def __getstate__(self):
+        # the run's hooks (a stop request, a progress callback) belong to the run in progress,
+        # not to the executor: a copy (a checkpoint, a worker's) travels without them
+        state = dict(self.__dict__)
+        state.pop("stop", None)
+        state.pop("on_games", None)
+        return state
+
     def stopping(self) -> bool:
         """Whether the stop request has been made."""
         stop = self.stop
@@ -235,8 +243,9 @@ class ProcessExecutor(GameExecutor):
         self._stage = 0
 
     def __getstate__(self):  # a pool does not travel: a copy starts its own when it needs one
-        state = dict(self.__dict__)
+        state = super().__getstate__()
         state["_pool"] = None
+        state.pop("_finalizer", None)
         return state
 
     def _ensure_pool(self):

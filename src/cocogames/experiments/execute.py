@@ -43,6 +43,7 @@ from cocogames.config import ConfigError, Scenario, plugins
 from cocogames.config.plugins import PluginUnavailable
 from cocogames.io.files import OutputError, stale_siblings
 from cocogames.io.manifest import check_run
+from cocogames.sim.checkpoint import CHECKPOINT_EVERY_S, Checkpointer, checkpoint_path
 from cocogames.sim.result import RUN_FILES, write_run
 
 __all__ = ["Spec", "RunOutcome", "Interrupted", "run_one", "pending_runs", "execute",
@@ -91,7 +92,9 @@ class RunOutcome:
     """What became of one spec: ``ok`` (written, or already complete when ``skipped``), or
     the failure's one-line ``error``; ``redone`` says why an earlier run in the folder was not
     reused ("" if there was none). ``stopped``: the stop request ended the run before its last
-    stage (not ok): ``stages_done`` of them were written, marked partial (nothing if 0)."""
+    stage (not ok): ``stages_done`` of them were written, marked partial (nothing if 0).
+    ``resumed_from``: the stages done by the checkpoint the run resumed from (0: it started
+    at the beginning)."""
 
     spec: Spec
     ok: bool
@@ -101,6 +104,7 @@ class RunOutcome:
     redone: str = ""
     stopped: bool = False
     stages_done: int = 0
+    resumed_from: int = 0
 
 
 class Interrupted(KeyboardInterrupt):
@@ -144,33 +148,43 @@ _WORKER_STOP: dict = {"stop": None}
 
 
 def run_one(spec: Spec, root: str, plugin_data: bytes | None = None,
-            stop=None) -> RunOutcome:
+            stop=None, checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> RunOutcome:
     """Simulate one spec and write it whole (temporary folder, manifest, then rename).
 
     ``plugin_data`` (from :func:`cocogames.config.plugins.snapshot`) is restored first, so
     the parent's registered plug-ins resolve in a worker process. ``stop`` (default: the
     pool worker's, if any) ends the run as :meth:`Simulator.run` does: the stages done are
-    written, marked partial, and the outcome is ``stopped``. A failure is returned as an
-    outcome, never raised.
+    written, marked partial, and the outcome is ``stopped``. Every ``checkpoint_every_s`` s
+    of wall time (0: never) the run's state is written to its checkpoint
+    (:func:`cocogames.sim.checkpoint.checkpoint_path` of its folder), from which a later
+    call resumes if it was made for the same scenario; it is removed once the run is written
+    whole. A failure is returned as an outcome, never raised.
     """
     from cocogames.sim import simulator  # looked up per call, so a patched simulate is used
     final = spec.path(root)
     start = time.perf_counter()
     stop = stop if stop is not None else _WORKER_STOP["stop"]
+    ckpt = Checkpointer(checkpoint_path(final), checkpoint_every_s,
+                        on_skip=lambda why: print(f"{spec.label}: {why}", file=sys.stderr))
     try:
         plugins.restore(plugin_data)
-        result = (simulator.simulate(spec.scenario) if stop is None
-                  else simulator.simulate(spec.scenario, stop=stop))
+        kw = {"checkpoint": ckpt} if checkpoint_every_s > 0 or ckpt.path.is_file() else {}
+        if stop is not None:
+            kw["stop"] = stop
+        result = simulator.simulate(spec.scenario, **kw)
         done = len(result.metrics)
         if result.partial and not done:  # stopped in its first stage: nothing to write
-            return RunOutcome(spec, ok=False, stopped=True,
+            return RunOutcome(spec, ok=False, stopped=True, resumed_from=ckpt.resumed_from,
                               wall_time_s=time.perf_counter() - start)
         # the page finds the shared plotly.js from the final folder (the staged sibling
         # that write_run fills sits at the same depth)
         shared = Path(os.path.relpath(Path(root) / SHARED_PLOTLY, final)).as_posix()
         write_run(result, final, force=True, plotly_js=shared)
+        if not result.partial:
+            ckpt.discard()
         return RunOutcome(spec, ok=not result.partial, stopped=result.partial,
-                          stages_done=done, wall_time_s=time.perf_counter() - start)
+                          stages_done=done, resumed_from=ckpt.resumed_from,
+                          wall_time_s=time.perf_counter() - start)
     except Exception as exc:  # a failed run is reported, and does not stop the others
         return RunOutcome(spec, ok=False, error=_one_line(exc),
                           wall_time_s=time.perf_counter() - start)
@@ -188,6 +202,11 @@ def pending_runs(specs, root, resume: bool, reasons: dict | None = None
         path = spec.path(root)
         for stale in stale_siblings(path):
             shutil.rmtree(stale, ignore_errors=True)  # left by an interrupted run
+        ckpt = checkpoint_path(path)
+        for stale in ckpt.parent.glob(f"{ckpt.name}.tmp-*"):  # a checkpoint cut short
+            stale.unlink(missing_ok=True)
+        if not resume:  # a run not resumed starts at its beginning
+            ckpt.unlink(missing_ok=True)
         why = check_run(path, spec.scenario, REQUIRED_FILES) if path.exists() else "missing"
         if resume and why is None:
             skipped.append(RunOutcome(spec, ok=True, skipped=True))
@@ -200,7 +219,8 @@ def pending_runs(specs, root, resume: bool, reasons: dict | None = None
 
 def execute(specs, root, workers: int | None = None, ray: str | bool | None = None,
             resume: bool = False, progress: Callable[[RunOutcome], None] | None = None,
-            mp_context=None, stop=None) -> list[RunOutcome]:
+            mp_context=None, stop=None,
+            checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> list[RunOutcome]:
     """Run every spec not already complete (with ``resume``); returns one outcome per spec,
     the skipped ones first.
 
@@ -217,6 +237,9 @@ def execute(specs, root, workers: int | None = None, ray: str | bool | None = No
         :meth:`Simulator.run` stops (their stages done written, marked partial; see the
         module notes); cancelled kills them, writing nothing. Then, or on
         ``KeyboardInterrupt``, :class:`Interrupted` is raised.
+    checkpoint_every_s : how often (s of wall time; 0: never) a running run writes its
+        checkpoint, from which a resume continues it instead of starting it over (a run
+        killed, or stopped, between two checkpoints redoes the stages since the last)
     """
     reasons: dict = {}
     todo, outcomes = pending_runs(specs, root, resume, reasons)
@@ -235,9 +258,11 @@ def execute(specs, root, workers: int | None = None, ray: str | bool | None = No
 
     try:
         if ray is not None and ray is not False:
-            results = _execute_ray(todo, root, ray, workers, finished, stop)
+            results = _execute_ray(todo, root, ray, workers, finished, stop,
+                                   checkpoint_every_s)
         else:
-            results = _execute_pool(todo, root, workers, finished, mp_context, stop)
+            results = _execute_pool(todo, root, workers, finished, mp_context, stop,
+                                    checkpoint_every_s)
     except Interrupted as exc:
         raise Interrupted(outcomes + exc.outcomes, exc.cancelled, exc.remaining,
                           exc.partial) from None
@@ -264,7 +289,7 @@ def _interrupted(out, stopped, remaining: int, killed: int = 0) -> Interrupted:
     return Interrupted(out, killed + len(stopped) - partial, remaining, partial)
 
 
-def _execute_pool(todo, root, workers, finished, mp_context, stop):
+def _execute_pool(todo, root, workers, finished, mp_context, stop, checkpoint_every_s):
     workers = workers or os.cpu_count() or 1
     out, stopped = [], []
 
@@ -279,7 +304,7 @@ def _execute_pool(todo, root, workers, finished, mp_context, stop):
             if _stopping(stop):
                 raise _interrupted(out, stopped, len(todo) - i)
             try:
-                collect(run_one(spec, root, stop=stop))
+                collect(run_one(spec, root, stop=stop, checkpoint_every_s=checkpoint_every_s))
             except KeyboardInterrupt:  # the second request: stop at once
                 raise _interrupted(out, stopped, len(todo) - i - 1, killed=1) from None
         if stopped:
@@ -296,7 +321,8 @@ def _execute_pool(todo, root, workers, finished, mp_context, stop):
     try:
         while queue or running:
             while queue and len(running) < workers and not _stopping(stop):
-                running.add(pool.submit(run_one, queue.pop(), root, data))
+                running.add(pool.submit(run_one, queue.pop(), root, data,
+                                        checkpoint_every_s=checkpoint_every_s))
             if _stopping(stop):
                 event.set()  # the running runs drop their stage and write the stages done
                 if stop.cancelled:
@@ -364,16 +390,17 @@ def connect_ray(address, num_cpus: int | None = None):
     return ray, started_here
 
 
-def _run_one_on_ray(spec, root, plugin_data):
+def _run_one_on_ray(spec, root, plugin_data, checkpoint_every_s=CHECKPOINT_EVERY_S):
     """:func:`run_one` in a Ray task: a non-forcing ``ray.cancel`` (which Ray delivers as
     SIGINT to the worker's main thread) becomes the run's stop request, so the task writes
     its stages done, marked partial, instead of being torn out mid-stage."""
     from cocogames.sim.signals import sigint_requests_stop
     with sigint_requests_stop() as stop:
-        return run_one(spec, root, plugin_data, stop=stop)
+        return run_one(spec, root, plugin_data, stop=stop,
+                       checkpoint_every_s=checkpoint_every_s)
 
 
-def _execute_ray(todo, root, address, workers, finished, stop):
+def _execute_ray(todo, root, address, workers, finished, stop, checkpoint_every_s):
     ray, started_here = connect_ray(address, workers)
     out, stopped = [], []
     queue = list(reversed(todo))
@@ -398,7 +425,7 @@ def _execute_ray(todo, root, address, workers, finished, stop):
         while queue or running:
             while queue and len(running) < slots and not _stopping(stop):
                 spec = queue.pop()
-                ref = task.remote(spec, root, data)
+                ref = task.remote(spec, root, data, checkpoint_every_s)
                 spec_of[ref] = spec
                 running.append(ref)
             if _stopping(stop):

@@ -24,6 +24,7 @@ from cocogames.io.files import (
     write_text,
 )
 from cocogames.io.manifest import provenance, provenance_line
+from cocogames.sim.checkpoint import CHECKPOINT_EVERY_S
 
 __all__ = ["SweepResult", "sweep", "check_plugins", "command_line"]
 
@@ -72,7 +73,8 @@ def command_line(sweep: Sweep, seeds_given: bool = False) -> str:
 
 def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
           resume: bool = False, progress: Callable[[RunOutcome], None] | None = None,
-          on_plan: Callable[[int], None] | None = None, stop=None) -> SweepResult:
+          on_plan: Callable[[int], None] | None = None, stop=None,
+          checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> SweepResult:
     """Run a sweep and write its folder.
 
     Parameters
@@ -88,6 +90,9 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
         (local processes, or Ray: True for a local instance, an address for a cluster; a
         callback per finished run; a stop request)
     on_plan : called with the number of runs before any runs
+    checkpoint_every_s : how often (s of wall time; 0: never) a long run writes its
+        checkpoint, from which ``resume`` continues it (that of
+        :func:`~cocogames.experiments.execute.execute`)
 
     Notes
     -----
@@ -100,10 +105,12 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
         sw = sw.with_seeds(seeds)
     check_plugins(sw)
     with output_lock(out, command="coco sweep"):
-        return _sweep(sw, out, given, workers, ray, resume, progress, on_plan, stop)
+        return _sweep(sw, out, given, workers, ray, resume, progress, on_plan, stop,
+                      checkpoint_every_s)
 
 
-def _sweep(sw, out, seeds_given, workers, ray, resume, progress, on_plan, stop):
+def _sweep(sw, out, seeds_given, workers, ray, resume, progress, on_plan, stop,
+           checkpoint_every_s):
     root = prepare_output_dir(out, force=resume)
     start = time.perf_counter()
     specs = sw.runs()
@@ -112,7 +119,8 @@ def _sweep(sw, out, seeds_given, workers, ray, resume, progress, on_plan, stop):
     if sw.text is not None:
         write_text(root / "sweep.toml", sw.text)
     write_shared_plotly(root)
-    outcomes = execute(specs, root, workers, ray, resume, progress, stop=stop)
+    outcomes = execute(specs, root, workers, ray, resume, progress, stop=stop,
+                       checkpoint_every_s=checkpoint_every_s)
     if stop is not None and stop.requested:
         raise Interrupted(outcomes, 0, 0)
     runs = load_runs(sw, root)

@@ -147,6 +147,8 @@ class Simulator:
         self.backend.reset(None if all_routes else max(1, int(scenario.game.hop_limit)))
         self._observed = None  # (obs, net, roi, roi time, network time) between the halves
         self.negotiation_s = 0.0
+        #: the wall time (s) of the stages done before the checkpoint this run resumed from
+        self.wall_before_s = 0.0
         self._cancelled = False  # a stage was dropped mid-way (StageCancelled): the run ended
         self.messages = (MessageLayer(scenario, self.backend,
                                       intentions=getattr(self.controller, "intentions", False))
@@ -327,7 +329,8 @@ class Simulator:
         self.power_w = e / sc.stage_period
 
     def run(self, progress: Callable[[int, int, dict], None] | None = None, stop=None,
-            games: Callable[[int, int], None] | None = None) -> SimulationResult:
+            games: Callable[[int, int], None] | None = None,
+            checkpoint=None) -> SimulationResult:
         """Run every remaining stage; returns the result.
 
         Parameters
@@ -341,6 +344,11 @@ class Simulator:
             result then holds the stages done, with ``partial`` set.
         games : ``games(done, total)``, called as the controller's executor solves a stage's
             local games (nothing for a controller without an executor)
+        checkpoint : a :class:`~cocogames.sim.checkpoint.Checkpointer`, told after each stage
+            (it writes the run's state every so often, so that a killed run resumes)
+
+        The result's wall time includes that of the stages done before a checkpoint this
+        simulator was loaded from (:attr:`wall_before_s`).
         """
         start = time.perf_counter()
         executor = getattr(self.controller, "executor", None)
@@ -358,13 +366,15 @@ class Simulator:
                 except StageCancelled:
                     stopped = True
                     break
+                if checkpoint is not None:
+                    checkpoint.after_stage(self)
                 if progress is not None:
                     progress(self.stage, self.scenario.n_stages, row)
         finally:
             if watched:
                 executor.stop = executor.on_games = None
             self.backend.close()
-        result = self.result(time.perf_counter() - start)
+        result = self.result(self.wall_before_s + time.perf_counter() - start)
         result.partial = stopped
         return result
 
@@ -396,6 +406,19 @@ class _Trajectory:
         self._ids = np.concatenate([np.arange(n_uavs), np.arange(n_ues)]).astype(np.int64)
         self._kind = np.repeat(np.int8([0, 1]), [n_uavs, n_ues])
 
+    def __getstate__(self):  # a checkpoint holds the rows recorded, not the room for more
+        state = dict(self.__dict__)
+        state["_values"] = self._values[:self.rows].copy()
+        state["_room"] = len(self._values)
+        return state
+
+    def __setstate__(self, state):
+        room = state.pop("_room")
+        values = state["_values"]
+        state["_values"] = np.zeros((max(room, len(values)), values.shape[1]))
+        state["_values"][:len(values)] = values
+        self.__dict__.update(state)
+
     def record(self, t: float, uav_pos, uav_vel, ue_pos, ue_vel) -> None:
         if self.rows + self.per_stage > len(self._values):
             self._values = np.concatenate([self._values, np.zeros_like(self._values)])
@@ -420,7 +443,16 @@ class _Trajectory:
 
 
 def simulate(scenario: Scenario, progress: Callable | None = None,
-             controller: Controller | None = None, stop=None) -> SimulationResult:
+             controller: Controller | None = None, stop=None,
+             checkpoint=None) -> SimulationResult:
     """Run a scenario from start to end and return its :class:`SimulationResult` (``stop``:
-    see :meth:`Simulator.run`; a stopped run's result is partial)."""
-    return Simulator(scenario, controller=controller).run(progress, stop=stop)
+    see :meth:`Simulator.run`; a stopped run's result is partial). ``checkpoint``: a
+    :class:`~cocogames.sim.checkpoint.Checkpointer`; the run resumes from the checkpoint at
+    its path if that one was made for ``scenario`` (and no ``controller`` is given), and
+    writes one every so often."""
+    sim = None
+    if checkpoint is not None and controller is None:
+        sim = checkpoint.resume(scenario)
+    if sim is None:
+        sim = Simulator(scenario, controller=controller)
+    return sim.run(progress, stop=stop, checkpoint=checkpoint)

@@ -1,0 +1,161 @@
+"""Checkpoints: a run's whole state between two stages, so that a long run resumes where it
+stopped instead of starting over.
+
+A checkpoint is the :class:`~cocogames.sim.Simulator` itself, pickled between stages, with the
+scenario it runs, the package version, the stages done and the wall time spent so far. Loaded,
+it goes on exactly as the uninterrupted run would have (its random streams, the UEs, the
+network backend's state, the message layer and the controller's beliefs are all in it; the
+content-keyed caches arrive empty and are refilled with the same floats):
+``tests/test_checkpoint.py`` compares a resumed run with an uninterrupted one in one process.
+
+:class:`Checkpointer` writes one every ``every_s`` seconds of wall time (after the stage that
+passes the mark), atomically (a temporary sibling, then a rename), so a run killed at any
+moment leaves the last whole checkpoint. :func:`load_checkpoint` returns it only if it was
+made for the same scenario by the same package version; otherwise it says why, and the run
+starts over. The network backend must pickle (the embedded ``analytic`` one does; NS-3's
+simulator lives in C++ and does not): a run on a backend that cannot is not checkpointed, and
+says so once.
+
+A checkpoint is a pickle: load only checkpoints your own runs wrote (they live in the output
+folder next to the run's folder, ``.<run>.checkpoint``).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["CHECKPOINT_EVERY_S", "Checkpointer", "Loaded", "checkpoint_path",
+           "load_checkpoint", "save_checkpoint"]
+
+#: how often (s of wall time) a long run writes its checkpoint by default: a run shorter
+#: than this never writes one
+CHECKPOINT_EVERY_S = 600.0
+
+#: the layout of a checkpoint file
+_FORMAT = 1
+
+
+def checkpoint_path(run_dir) -> Path:
+    """Where the checkpoint of the run written to ``run_dir`` lives: its hidden sibling
+    ``.<name>.checkpoint``."""
+    run_dir = Path(run_dir)
+    return run_dir.parent / f".{run_dir.name}.checkpoint"
+
+
+def save_checkpoint(sim, path, wall_time_s: float = 0.0) -> Path:
+    """Write ``sim`` (a :class:`~cocogames.sim.Simulator` between stages) to ``path``,
+    atomically; ``wall_time_s``: the wall time the run has taken so far."""
+    from cocogames.io.manifest import package_version
+    if sim._observed is not None or sim._cancelled:
+        raise RuntimeError("a checkpoint is taken between stages, of a run that can go on")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f"{path.name}.tmp-{os.getpid()}"
+    state = {"format": _FORMAT, "version": package_version(), "scenario": sim.scenario,
+             "stage": sim.stage, "wall_time_s": float(wall_time_s), "simulator": sim}
+    try:
+        with open(tmp, "wb") as f:
+            pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """What :func:`load_checkpoint` found: the simulator (None if unusable) and, when it is
+    None, why; ``stage``: the stages it has done; ``wall_time_s``: their wall time."""
+
+    simulator: object | None
+    why: str = ""
+    stage: int = 0
+    wall_time_s: float = 0.0
+
+
+def load_checkpoint(path, scenario) -> Loaded:
+    """The simulator checkpointed at ``path`` if it runs ``scenario`` with this package
+    version, else why not (no file, unreadable, another scenario or version)."""
+    from cocogames.io.manifest import package_version, scenario_digest
+    path = Path(path)
+    if not path.is_file():
+        return Loaded(None, "no checkpoint")
+    try:
+        with open(path, "rb") as f:
+            state = pickle.load(f)
+    except Exception as exc:  # truncated, or written by code whose classes have changed
+        return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
+    if not isinstance(state, dict) or state.get("format") != _FORMAT:
+        return Loaded(None, "checkpoint of another layout")
+    if state["version"] != package_version():
+        return Loaded(None, f"checkpoint of cocogames {state['version']}")
+    if scenario_digest(state["scenario"]) != scenario_digest(scenario):
+        return Loaded(None, "checkpoint of another scenario")
+    from .simulator import compile_kernels
+    sim = state["simulator"]
+    sim.wall_before_s = float(state["wall_time_s"])
+    compile_kernels(sim.scenario, type(sim.controller))  # as a new Simulator would
+    return Loaded(sim, stage=int(state["stage"]), wall_time_s=sim.wall_before_s)
+
+
+class Checkpointer:
+    """Writes a run's checkpoint to ``path`` every ``every_s`` seconds of wall time, from
+    :meth:`Simulator.run` after each stage (the checkpoint's wall time adds the simulator's
+    :attr:`~cocogames.sim.Simulator.wall_before_s`). ``on_skip(message)`` is told once if
+    the run cannot be checkpointed (its backend does not pickle). :meth:`resume` loads the
+    checkpoint already at ``path``, if it is usable."""
+
+    def __init__(self, path, every_s: float = CHECKPOINT_EVERY_S, on_skip=None):
+        self.path = Path(path)
+        self.every_s = float(every_s)
+        self.on_skip = on_skip
+        self.written = 0
+        #: the stages done by the checkpoint :meth:`resume` loaded (0: none loaded), and why
+        #: none was when a file was there but not usable
+        self.resumed_from = 0
+        self.why_not = ""
+        self.disabled = not self.every_s > 0
+        self._start = self._last = time.perf_counter()
+
+    def resume(self, scenario):
+        """The simulator of the checkpoint at :attr:`path` if it runs ``scenario`` (see
+        :func:`load_checkpoint`), else None; an unusable one is removed, and why is kept in
+        :attr:`why_not`."""
+        if not self.path.is_file():
+            return None
+        loaded = load_checkpoint(self.path, scenario)
+        if loaded.simulator is None:
+            self.why_not = loaded.why
+            self.discard()
+            return None
+        self.resumed_from = loaded.stage
+        self._start = self._last = time.perf_counter()
+        return loaded.simulator
+
+    def after_stage(self, sim) -> None:
+        """Called after each stage: write a checkpoint if ``every_s`` has passed since the
+        last one (or the start), and the run has stages left."""
+        now = time.perf_counter()
+        if self.disabled or sim.done or now - self._last < self.every_s:
+            return
+        try:
+            save_checkpoint(sim, self.path, sim.wall_before_s + now - self._start)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            self.disabled = True
+            if self.on_skip is not None:
+                self.on_skip(f"this run cannot be checkpointed ({type(exc).__name__}: "
+                             f"{str(exc).splitlines()[0] if str(exc) else ''}); it runs on "
+                             "without checkpoints")
+            return
+        self.written += 1
+        self._last = time.perf_counter()
+
+    def discard(self) -> None:
+        """Remove the checkpoint (the run is written whole)."""
+        self.path.unlink(missing_ok=True)
