@@ -147,6 +147,11 @@ def test_a_sweep_killed_mid_run_resumes_from_the_checkpoint(tmp_path, monkeypatc
     assert [o.error for o in first.failures] == ["RuntimeError: killed"]
     left = sorted(p.name for p in (tmp_path / "out" / "runs").rglob(".*.checkpoint"))
     assert left == [".seed-0.checkpoint"]
+    from cocogames.experiments import load_sweep
+    from cocogames.experiments.execute import work_left
+    specs = load_sweep(path).runs()
+    assert [(sp.label, k) for sp, k in work_left(specs, tmp_path / "out")] == [
+        (first.failures[0].spec.label, 3)]  # what the preflight of the resume counts
     res = CliRunner().invoke(main, ["sweep", str(path), "--out", str(tmp_path / "out"),
                                     "--resume", "--workers", "1", "--yes", "--quiet"])
     assert res.exit_code == 0, res.output
@@ -172,6 +177,8 @@ def test_runs_not_resumed_ignore_a_checkpoint_left_in_their_folder(tmp_path):
     sim.step()
     ck = C.checkpoint_path(spec.path(tmp_path / "out"))
     C.save_checkpoint(sim, ck)
-    assert pickle.loads(ck.read_bytes())["stage"] == 1
+    assert pickle.loads(ck.read_bytes())["stage"] == 1  # the header, first in the file
+    assert C.checkpoint_stage(ck, spec.scenario) == 1
+    assert C.checkpoint_stage(ck, spec.scenario.replace(seed=5)) == 0
     [outcome] = execute([spec], tmp_path / "out", workers=1, resume=False)
     assert outcome.ok and outcome.resumed_from == 0 and not ck.exists()

@@ -269,9 +269,12 @@ PREFLIGHT_MEMORY_FRACTION = 0.5
 SHOW_ESTIMATE_S = 30.0
 
 
-def _preflight(scenarios, yes: bool, console, workers: int = 1) -> None:
+def _preflight(scenarios, yes: bool, console, workers: int = 1, done_stages=None,
+               complete: int = 0) -> None:
     """Refuse a run (or a reproduction's runs) that cannot fit in memory, and without --yes
-    one estimated to take over half an hour or half the memory; show an estimate over 30 s."""
+    one estimated to take over half an hour or half the memory; show an estimate over 30 s.
+    A resumed batch passes only the runs left: ``done_stages`` (one per scenario) the stages
+    their checkpoints have done, ``complete`` the runs it will reuse."""
     from cocogames.sim.preflight import (
         advice,
         check_fits,
@@ -279,9 +282,13 @@ def _preflight(scenarios, yes: bool, console, workers: int = 1) -> None:
         format_seconds,
         machine_memory_bytes,
     )
+    if not scenarios:
+        return
     estimates = [(sc, check_fits(sc)) for sc in scenarios]
     worst_sc, worst = max(estimates, key=lambda e: e[1].seconds)
-    total = sum(e.seconds for _, e in estimates) / max(1, workers)
+    done_stages = done_stages or [0] * len(estimates)
+    total = sum(e.seconds * max(0.0, 1.0 - k / max(1, sc.n_stages))
+                for (sc, e), k in zip(estimates, done_stages)) / max(1, workers)
     memory = max(e.memory_bytes for _, e in estimates)
     machine = machine_memory_bytes()
     many = len(estimates) > 1
@@ -299,7 +306,12 @@ def _preflight(scenarios, yes: bool, console, workers: int = 1) -> None:
         raise click.ClickException(f"{setting}: {what}; pass --yes to run anyway, or {change}")
     if total > SHOW_ESTIMATE_S:
         what = (f"about {format_seconds(total)} for {len(estimates)} runs" if many
-                else worst.describe_time())
+                else worst.describe_time() if not any(done_stages)
+                else f"about {format_seconds(total)}")
+        resumed = sum(k > 0 for k in done_stages)
+        if complete or resumed:
+            what += (f" left ({complete} complete"
+                     + (f", {resumed} continued from checkpoints" if resumed else "") + ")")
         console.print(f"preflight estimate: {escape(what)} (rough, on one core)",
                       highlight=False)
 
@@ -709,8 +721,11 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoi
         raise OutputExists(f"output folder {out} already exists", out)
     console = Console(stderr=True, quiet=quiet)
     specs = planned.runs()
-    _preflight([sp.scenario for sp in specs], yes, console,
-               workers=workers or os.cpu_count() or 1)
+    from cocogames.experiments.execute import work_left
+    left = work_left(specs, out) if resume and out.is_dir() else [(sp, 0) for sp in specs]
+    _preflight([sp.scenario for sp, _ in left], yes, console,
+               workers=workers or os.cpu_count() or 1, done_stages=[k for _, k in left],
+               complete=len(specs) - len(left))
     result, counts = _run_batch(
         "sweep", console, quiet, out,
         lambda progress, on_plan, stop: run_sweep(

@@ -43,11 +43,17 @@ from cocogames.config import ConfigError, Scenario, plugins
 from cocogames.config.plugins import PluginUnavailable
 from cocogames.io.files import OutputError, stale_siblings
 from cocogames.io.manifest import check_run
-from cocogames.sim.checkpoint import CHECKPOINT_EVERY_S, Checkpointer, checkpoint_path
+from cocogames.sim.checkpoint import (
+    CHECKPOINT_EVERY_S,
+    Checkpointer,
+    checkpoint_path,
+    checkpoint_stage,
+)
 from cocogames.sim.result import RUN_FILES, write_run
 
 __all__ = ["Spec", "RunOutcome", "Interrupted", "run_one", "pending_runs", "execute",
-           "ray_pythonpath", "connect_ray", "REQUIRED_FILES", "SHARED_PLOTLY", "write_shared_plotly"]
+           "work_left", "ray_pythonpath", "connect_ray", "REQUIRED_FILES", "SHARED_PLOTLY",
+           "write_shared_plotly"]
 
 #: the files a batch's run must hold (and its manifest list) to be reused
 REQUIRED_FILES = tuple(n for n in RUN_FILES if n != "manifest.json")
@@ -215,6 +221,19 @@ def pending_runs(specs, root, resume: bool, reasons: dict | None = None
         if reasons is not None and path.exists():
             reasons[spec] = why or "replaced (not resuming)"
     return todo, skipped
+
+
+def work_left(specs, root) -> list[tuple[Spec, int]]:
+    """What a resume in ``root`` would run: every spec whose folder does not hold a run it
+    would reuse (see :func:`pending_runs`), with the stages its checkpoint has done (0: none
+    usable). Reads only (manifests, checksums, checkpoint headers)."""
+    left = []
+    for spec in specs:
+        path = spec.path(root)
+        if path.exists() and check_run(path, spec.scenario, REQUIRED_FILES) is None:
+            continue
+        left.append((spec, checkpoint_stage(checkpoint_path(path), spec.scenario)))
+    return left
 
 
 def execute(specs, root, workers: int | None = None, ray: str | bool | None = None,

@@ -29,14 +29,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["CHECKPOINT_EVERY_S", "Checkpointer", "Loaded", "checkpoint_path",
-           "load_checkpoint", "save_checkpoint"]
+           "checkpoint_stage", "load_checkpoint", "save_checkpoint"]
 
 #: how often (s of wall time) a long run writes its checkpoint by default: a run shorter
 #: than this never writes one
 CHECKPOINT_EVERY_S = 600.0
 
 #: the layout of a checkpoint file
-_FORMAT = 1
+_FORMAT = 2
 
 
 def checkpoint_path(run_dir) -> Path:
@@ -55,11 +55,12 @@ def save_checkpoint(sim, path, wall_time_s: float = 0.0) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f"{path.name}.tmp-{os.getpid()}"
-    state = {"format": _FORMAT, "version": package_version(), "scenario": sim.scenario,
-             "stage": sim.stage, "wall_time_s": float(wall_time_s), "simulator": sim}
+    header = {"format": _FORMAT, "version": package_version(), "scenario": sim.scenario,
+              "stage": sim.stage, "wall_time_s": float(wall_time_s)}
     try:
-        with open(tmp, "wb") as f:
-            pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL)
+        with open(tmp, "wb") as f:  # the header first: it is read without the simulator
+            pickle.dump(header, f, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump(sim, f, protocol=pickle.HIGHEST_PROTOCOL)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -79,29 +80,52 @@ class Loaded:
     wall_time_s: float = 0.0
 
 
+def _header(f, scenario) -> tuple[dict | None, str]:
+    """The checkpoint header read from ``f`` and "" if it is one of ``scenario`` made by this
+    package version, else None and why not."""
+    from cocogames.io.manifest import package_version, scenario_digest
+    try:
+        header = pickle.load(f)
+    except Exception as exc:  # truncated, or not a checkpoint
+        return None, f"checkpoint unreadable ({type(exc).__name__})"
+    if not isinstance(header, dict) or header.get("format") != _FORMAT:
+        return None, "checkpoint of another layout"
+    if header["version"] != package_version():
+        return None, f"checkpoint of cocogames {header['version']}"
+    if scenario_digest(header["scenario"]) != scenario_digest(scenario):
+        return None, "checkpoint of another scenario"
+    return header, ""
+
+
+def checkpoint_stage(path, scenario) -> int:
+    """The stages done by the checkpoint at ``path`` if it is one of ``scenario`` by this
+    package version (only its header is read), else 0."""
+    try:
+        with open(path, "rb") as f:
+            header, _ = _header(f, scenario)
+    except OSError:
+        return 0
+    return int(header["stage"]) if header is not None else 0
+
+
 def load_checkpoint(path, scenario) -> Loaded:
     """The simulator checkpointed at ``path`` if it runs ``scenario`` with this package
     version, else why not (no file, unreadable, another scenario or version)."""
-    from cocogames.io.manifest import package_version, scenario_digest
     path = Path(path)
     if not path.is_file():
         return Loaded(None, "no checkpoint")
-    try:
-        with open(path, "rb") as f:
-            state = pickle.load(f)
-    except Exception as exc:  # truncated, or written by code whose classes have changed
-        return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
-    if not isinstance(state, dict) or state.get("format") != _FORMAT:
-        return Loaded(None, "checkpoint of another layout")
-    if state["version"] != package_version():
-        return Loaded(None, f"checkpoint of cocogames {state['version']}")
-    if scenario_digest(state["scenario"]) != scenario_digest(scenario):
-        return Loaded(None, "checkpoint of another scenario")
+    with open(path, "rb") as f:
+        header, why = _header(f, scenario)
+        if header is None:
+            return Loaded(None, why)
+        try:
+            sim = pickle.load(f)
+        except Exception as exc:  # truncated, or written by code whose classes have changed
+            return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
     from .simulator import compile_kernels
-    sim = state["simulator"]
-    sim.wall_before_s = float(state["wall_time_s"])
+    sim.wall_before_s = float(header["wall_time_s"])
     compile_kernels(sim.scenario, type(sim.controller))  # as a new Simulator would
-    return Loaded(sim, stage=int(state["stage"]), wall_time_s=sim.wall_before_s)
+    return Loaded(sim, stage=int(header["stage"]), wall_time_s=sim.wall_before_s)
 
 
 class Checkpointer:
