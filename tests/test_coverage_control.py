@@ -283,7 +283,8 @@ def test_the_first_points_cell_is_voronoi_assigns_bit_for_bit():
     """Oracle: :func:`voronoi_assign` (the ``[R, n]`` argmin). The cells of point 0 are the
     same, ties included: points on a lattice of the cells' pitch, so that many cells are
     equidistant from two or four points (ties go to point 0), points on top of each other, one
-    point alone (every cell), and random layouts, in 2D and 3D positions."""
+    point alone (every cell), random layouts in 2D and 3D positions, and layouts where the
+    kernel stops trying points at twice a cell's distance (a tie exactly there; rings)."""
     rng = np.random.default_rng(3)
     g = np.arange(-20.0, 20.0, 1.0) + 0.5
     cells = np.column_stack([a.ravel() for a in np.meshgrid(g, g)])
@@ -293,6 +294,14 @@ def test_the_first_points_cell_is_voronoi_assigns_bit_for_bit():
              np.array([[1.0, 1.0], [3.0, 1.0], [1.0, 3.0], [3.0, 3.0], [-1.0, -1.0]])]
     cases += [rng.integers(-10, 10, (int(k), 2)).astype(float) for k in rng.integers(2, 40, 20)]
     cases += [rng.normal(0, 8, (int(k), 3)) for k in rng.integers(2, 40, 20)]
+    # the cut at twice a cell's distance: a point exactly 2 d from point 0 behind a cell at
+    # d (a tie: the cell stays point 0's), and rings of far points, past which the cells
+    # near point 0 stop being tried
+    cases += [np.array([[0.5, 0.5], [4.5, 0.5], [0.5, 8.5], [-7.5, -7.5]])]
+    ring = np.linspace(0, 2 * np.pi, 60, endpoint=False)
+    cases += [np.vstack([[c], c + r * np.column_stack([np.cos(ring), np.sin(ring)])])
+              for c, r in ((np.array([0.0, 0.0]), 30.0), (np.array([3.25, -2.5]), 12.0),
+                           (np.array([19.5, 19.5]), 5.0))]
     ties = 0
     for pts in cases:
         want = cc.voronoi_assign(cells, pts) == 0

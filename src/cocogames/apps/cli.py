@@ -310,8 +310,8 @@ def _preflight(scenarios, yes: bool, console, workers: int = 1, done_stages=None
                 else f"about {format_seconds(total)}")
         resumed = sum(k > 0 for k in done_stages)
         if complete or resumed:
-            what += (f" left ({complete} complete"
-                     + (f", {resumed} continued from checkpoints" if resumed else "") + ")")
+            what += (f" left, {complete} complete"
+                     + (f", {resumed} to continue from checkpoints" if resumed else ""))
         console.print(f"preflight estimate: {escape(what)} (rough, on one core)",
                       highlight=False)
 

@@ -88,7 +88,11 @@ def voronoi_cell_of_first(cells: np.ndarray, points: np.ndarray) -> np.ndarray:
     == 0`` (ties go to point 0), without the ``[R, n]`` distance array: a cell is point 0's
     unless some other point is strictly nearer, and the other points are tried nearest to
     point 0 first, so a cell outside its Voronoi cell is usually ruled out by one of the first
-    few (its Voronoi neighbours). The distances are the same floats as
+    few (its Voronoi neighbours). A cell at distance ``d`` from point 0 stops being tried
+    once the next point is ``2 d`` or more from point 0 (it is then at least ``d`` from the
+    cell, so not strictly nearer; the cut is taken with a relative margin of 1e-6 on the
+    squares, far above their rounding): a cell inside point 0's own cell costs its few
+    Voronoi neighbours, not every point. The distances are the same floats as
     :func:`voronoi_assign`'s (``dx² + dy²``), so the cells are the same. With one point it is
     every cell."""
     c = np.ascontiguousarray(np.asarray(cells, dtype=float)[:, :2])
@@ -104,12 +108,18 @@ def _first_cell_kernel(cells, points):
     gap = np.empty(max(m - 1, 0))
     for j in range(1, m):
         gap[j - 1] = (points[j, 0] - x0) ** 2 + (points[j, 1] - y0) ** 2
-    order = np.argsort(gap, kind="mergesort") + 1
+    rank = np.argsort(gap, kind="mergesort")
+    order = rank + 1
+    reach = gap[rank]  # the squared distances from point 0, in the order tried
     out = np.ones(cells.shape[0], dtype=np.bool_)
     for r in range(cells.shape[0]):
         cx, cy = cells[r, 0], cells[r, 1]
         d0 = (cx - x0) ** 2 + (cy - y0) ** 2
-        for j in order:
+        cut = 4.000004 * d0  # (2 d)^2 with the margin
+        for k in range(order.shape[0]):
+            if reach[k] > cut:
+                break
+            j = order[k]
             if (cx - points[j, 0]) ** 2 + (cy - points[j, 1]) ** 2 < d0:
                 out[r] = False
                 break
