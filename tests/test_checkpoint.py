@@ -81,6 +81,7 @@ def test_checkpointer_writes_on_its_period_and_not_after_the_last_stage(tmp_path
     the CLI's "never", nothing is written."""
     sc = _city("lloyd")
     ck = C.Checkpointer(tmp_path / "a", every_s=1e-9)
+    ck.stretch = 0.0  # (the stretch after a slow write: the next test)
     Simulator(sc).run(checkpoint=ck)
     assert ck.written == sc.n_stages - 1
     assert C.load_checkpoint(tmp_path / "a", sc).stage == sc.n_stages - 1
@@ -88,6 +89,29 @@ def test_checkpointer_writes_on_its_period_and_not_after_the_last_stage(tmp_path
         ck = C.Checkpointer(tmp_path / f"b{every}", every_s=every)
         Simulator(sc).run(checkpoint=ck)
         assert ck.written == 0 and not ck.path.exists()
+
+
+def test_the_period_stretches_to_ten_times_the_last_write(tmp_path, monkeypatch):
+    """Oracle: a hand-driven clock. With a 60 s period and writes that take 20 s, the next
+    write waits 200 s (ten times the write), not 60 s: writing stays a tenth of the run."""
+    clock = {"t": 0.0}
+    monkeypatch.setattr(C.time, "perf_counter", lambda: clock["t"])
+    writes = []
+
+    def slow_save(sim, path, wall_time_s=0.0):
+        writes.append(clock["t"])
+        clock["t"] += 20.0
+
+    monkeypatch.setattr(C, "save_checkpoint", slow_save)
+
+    class Sim:  # what after_stage reads of a simulator
+        done, wall_before_s = False, 0.0
+
+    ck = C.Checkpointer(tmp_path / "c", every_s=60.0)
+    for _ in range(60):  # stages of 10 s
+        clock["t"] += 10.0
+        ck.after_stage(Sim())
+    assert writes[:3] == [60.0, 280.0, 500.0]  # then 200 s after each 20 s write ends
 
 
 def test_a_backend_that_does_not_pickle_runs_on_without_checkpoints(tmp_path):
@@ -143,6 +167,7 @@ def test_a_sweep_killed_mid_run_resumes_from_the_checkpoint(tmp_path, monkeypatc
 
     with monkeypatch.context() as m:
         m.setattr(C, "save_checkpoint", dies_after_the_third)
+        m.setattr(C.Checkpointer, "stretch", 0.0)  # a checkpoint after every stage
         first = sweep(path, tmp_path / "out", workers=1, checkpoint_every_s=1e-9)
     assert [o.error for o in first.failures] == ["RuntimeError: killed"]
     left = sorted(p.name for p in (tmp_path / "out" / "runs").rglob(".*.checkpoint"))

@@ -311,7 +311,9 @@ def _preflight(scenarios, yes: bool, console, workers: int = 1, done_stages=None
         resumed = sum(k > 0 for k in done_stages)
         if complete or resumed:
             what += (f" left, {complete} complete"
-                     + (f", {resumed} to continue from checkpoints" if resumed else ""))
+                     + (f", {resumed} to continue from "
+                        + ("its checkpoint" if resumed == 1 else "their checkpoints")
+                        if resumed else ""))
         console.print(f"preflight estimate: {escape(what)} (rough, on one core)",
                       highlight=False)
 

@@ -10,7 +10,10 @@ content-keyed caches arrive empty and are refilled with the same floats):
 
 :class:`Checkpointer` writes one every ``every_s`` seconds of wall time (after the stage that
 passes the mark), atomically (a temporary sibling, then a rename), so a run killed at any
-moment leaves the last whole checkpoint. :func:`load_checkpoint` returns it only if it was
+moment leaves the last whole checkpoint. A checkpoint grows with the stages done (a run keeps
+every stage's ROI, trajectory and links: at n = 4000 in the ``city`` preset about 3.8 MB a
+stage), so the period also stretches to ten times the last write's duration: writing never
+takes more than about a tenth of the run. :func:`load_checkpoint` returns it only if it was
 made for the same scenario by the same package version; otherwise it says why, and the run
 starts over. The network backend must pickle (the embedded ``analytic`` one does; NS-3's
 simulator lives in C++ and does not): a run on a backend that cannot is not checkpointed, and
@@ -135,6 +138,9 @@ class Checkpointer:
     the run cannot be checkpointed (its backend does not pickle). :meth:`resume` loads the
     checkpoint already at ``path``, if it is usable."""
 
+    #: the period is at least this many times the last write's duration
+    stretch = 10.0
+
     def __init__(self, path, every_s: float = CHECKPOINT_EVERY_S, on_skip=None):
         self.path = Path(path)
         self.every_s = float(every_s)
@@ -146,6 +152,7 @@ class Checkpointer:
         self.why_not = ""
         self.disabled = not self.every_s > 0
         self._start = self._last = time.perf_counter()
+        self._cost = 0.0  # how long the last write took, s
 
     def resume(self, scenario):
         """The simulator of the checkpoint at :attr:`path` if it runs ``scenario`` (see
@@ -166,7 +173,8 @@ class Checkpointer:
         """Called after each stage: write a checkpoint if ``every_s`` has passed since the
         last one (or the start), and the run has stages left."""
         now = time.perf_counter()
-        if self.disabled or sim.done or now - self._last < self.every_s:
+        if self.disabled or sim.done or now - self._last < max(self.every_s,
+                                                               self.stretch * self._cost):
             return
         try:
             save_checkpoint(sim, self.path, sim.wall_before_s + now - self._start)
@@ -179,6 +187,7 @@ class Checkpointer:
             return
         self.written += 1
         self._last = time.perf_counter()
+        self._cost = self._last - now
 
     def discard(self) -> None:
         """Remove the checkpoint (the run is written whole)."""
