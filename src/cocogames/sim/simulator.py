@@ -345,10 +345,9 @@ class Simulator:
         games : ``games(done, total)``, called as the controller's executor solves a stage's
             local games (nothing for a controller without an executor)
         checkpoint : a :class:`~cocogames.sim.checkpoint.Checkpointer`, told after each stage
-            (it writes the run's state every so often, so that a killed run resumes)
-
-        The result's wall time includes that of the stages done before a checkpoint this
-        simulator was loaded from (:attr:`wall_before_s`).
+            (it writes the run's state every so often, so that a killed run resumes; the
+            result's wall time includes that of the stages done before the checkpoint this
+            simulator was loaded from, :attr:`wall_before_s`)
         """
         start = time.perf_counter()
         executor = getattr(self.controller, "executor", None)
