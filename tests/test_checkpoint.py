@@ -180,7 +180,7 @@ def test_a_sweep_killed_mid_run_resumes_from_the_checkpoint(tmp_path, monkeypatc
     res = CliRunner().invoke(main, ["sweep", str(path), "--out", str(tmp_path / "out"),
                                     "--resume", "--workers", "1", "--yes", "--quiet"])
     assert res.exit_code == 0, res.output
-    assert "continued 1 run from their checkpoints" in res.output
+    assert "continued 1 run from its checkpoint" in res.output
     assert "from stage 3" in res.output
     assert not list((tmp_path / "out" / "runs").rglob(".*.checkpoint*"))
     for spec in clean.runs["run"]:

@@ -815,7 +815,8 @@ def _say_redone(redone, command: str = "reproduce", resumed=()) -> None:
     if resumed:
         first = resumed[0]
         more = f" and {len(resumed) - 1} more" if len(resumed) > 1 else ""
-        click.echo(f"continued {_runs(len(resumed))} from their checkpoints: "
+        whose = "its checkpoint" if len(resumed) == 1 else "their checkpoints"
+        click.echo(f"continued {_runs(len(resumed))} from {whose}: "
                    f"{first.spec.label} from stage {first.resumed_from}{more}", err=True)
     if redone:
         first = redone[0]
