@@ -309,3 +309,21 @@ def test_ray_gives_the_same_runs_as_the_pool(tiny, tmp_path):
     a = pd.read_csv(pool.root / "summary.csv").drop(columns=TIMINGS)
     b = pd.read_csv(tmp_path / "ray" / "summary.csv").drop(columns=TIMINGS)
     pd.testing.assert_frame_equal(a, b)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_sweep_reports_each_running_runs_stages(tmp_path, workers):
+    """Oracle: each run's own stage count. In this process and on the pool, every run's
+    stages reach the ``stages`` callback in this process, in order, ending at (its stages,
+    its stages)."""
+    path = _write(tmp_path, TINY)
+    heard: dict = {}
+    res = sweep(path, tmp_path / "out", workers=workers,
+                stages=lambda label, done, total: heard.setdefault(label, []).append(
+                    (done, total)))
+    assert not res.failures
+    assert sorted(heard) == sorted(res.runs["run"])
+    for label, seen in heard.items():
+        total = load_sweep(path).runs()[0].scenario.n_stages
+        assert seen[-1] == (total, total), label
+        assert [d for d, _ in seen] == sorted(d for d, _ in seen)

@@ -340,6 +340,8 @@ def _progress_columns(*extra):
 
 #: a stage running longer than this (s) gets a second progress line: its games solved of n
 SHOW_GAMES_AFTER_S = 2.0
+#: a batch's run running longer than this (s) gets a progress line of its own: its stages
+SHOW_STAGES_AFTER_S = 5.0
 
 
 def _run_with_progress(sim, console, quiet, stop=None):
@@ -656,9 +658,9 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
                    workers=workers or os.cpu_count() or 1)
     result, counts = _run_batch(
         "reproduce", console, quiet, out,
-        lambda progress, on_plan, stop: R.reproduce(
+        lambda progress, on_plan, stop, stages: R.reproduce(
             out, chosen, trials, backend, workers, ray_address, resume, duration_factor,
-            progress, on_plan, information=information, stop=stop))
+            progress, on_plan, information=information, stop=stop, stages=stages))
     resumed = f" ({counts['skipped']} already complete)" if counts["skipped"] else ""
     click.echo(f"{counts['done']} runs done{resumed}, {counts['failed']} failed, "
                f"in {result.wall_time_s:.0f} s")
@@ -730,10 +732,10 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoi
                complete=len(specs) - len(left))
     result, counts = _run_batch(
         "sweep", console, quiet, out,
-        lambda progress, on_plan, stop: run_sweep(
+        lambda progress, on_plan, stop, stages: run_sweep(
             definition, out, seeds=seeds, workers=workers, ray=ray_address, resume=resume,
             progress=progress, on_plan=on_plan, stop=stop,
-            checkpoint_every_s=checkpoint_every))
+            checkpoint_every_s=checkpoint_every, stages=stages))
     resumed = f" ({counts['skipped']} already complete)" if counts["skipped"] else ""
     click.echo(f"{counts['done']} runs done{resumed}, {counts['failed']} failed, "
                f"in {result.wall_time_s:.0f} s")
@@ -745,10 +747,14 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoi
 
 def _run_batch(command: str, console, quiet: bool, out, start):
     """Run a batch of runs (``coco reproduce``, ``coco sweep``) under one progress bar:
-    ``start(progress, on_plan, stop)`` runs it. Failed runs are printed as they come (also
+    ``start(progress, on_plan, stop, stages)`` runs it. A run that has been running for
+    :data:`SHOW_STAGES_AFTER_S` gets a line of its own, its stages done of its stages, until
+    it ends (runs in this process or on the pool; not on Ray). Failed runs are printed as they come (also
     with --quiet); Ctrl-C (or SIGTERM) starts no new run and lets the running ones finish, a
     second cancels them; either way the finished runs are kept and the command exits 130
     saying how to resume. Returns ``(result, counts)``."""
+    import time
+
     from rich.progress import Progress, TextColumn
 
     from cocogames.experiments.execute import Interrupted
@@ -757,20 +763,33 @@ def _run_batch(command: str, console, quiet: bool, out, start):
     counts = {"done": 0, "failed": 0, "skipped": 0, "redone": 0, "planned": 0}
     redone = []
     resumed = []
-    columns = _progress_columns(TextColumn("runs · {task.fields[failed]} failed"))
+    columns = _progress_columns(TextColumn("{task.fields[what]}"))
     try:
         with stop_on_signals("interrupted: starting no new run; the running ones drop their "
                              "stage in progress and write the stages done, marked partial "
                              "(Ctrl-C again cancels them, writing nothing)",
                              "cancelling the running runs") as stop, \
                 Progress(*columns, console=console, disable=quiet) as bar:
-            task = bar.add_task(command, total=None, failed=0)
+            task = bar.add_task(command, total=None, what="runs · 0 failed")
 
             def on_plan(total):
                 counts["planned"] = total
                 bar.update(task, total=total)
 
+            seen: dict = {}  # a running run's label -> (when first heard, its line or None)
+
+            def stages(label, done, total):
+                first, line = seen.setdefault(label, (time.monotonic(), None))
+                if line is None and time.monotonic() - first >= SHOW_STAGES_AFTER_S:
+                    line = bar.add_task(f"  {escape(label)}", total=total, what="stages")
+                    seen[label] = (first, line)
+                if line is not None:
+                    bar.update(line, completed=done, total=total)
+
             def progress(outcome):
+                _, line = seen.pop(outcome.spec.label, (None, None))
+                if line is not None:
+                    bar.remove_task(line)
                 counts["done" if outcome.ok else "failed"] += 1
                 counts["skipped"] += outcome.skipped
                 if outcome.redone:
@@ -783,9 +802,9 @@ def _run_batch(command: str, console, quiet: bool, out, start):
                     else:
                         console.print(f"[red]failed[/red] {escape(outcome.spec.label)}: "
                                       f"{escape(outcome.error)}", highlight=False)
-                bar.update(task, advance=1, failed=counts["failed"])
+                bar.update(task, advance=1, what=f"runs · {counts['failed']} failed")
 
-            result = start(progress, on_plan, stop)
+            result = start(progress, on_plan, stop, stages)
     except Interrupted as exc:
         _say_redone(redone, command, resumed)
         finished = sum(o.ok for o in exc.outcomes)

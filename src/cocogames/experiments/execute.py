@@ -37,6 +37,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
 from dataclasses import dataclass, replace
 from pathlib import Path
+from queue import Empty
 from typing import Protocol
 
 from cocogames.config import ConfigError, Scenario, plugins
@@ -149,12 +150,40 @@ class _EventStop:
         return self.event.is_set()
 
 
-#: the stop request of this worker process (set by :func:`_worker_init`)
-_WORKER_STOP: dict = {"stop": None}
+#: the stop request of this worker process and the queue its runs' stages go to (set by
+#: :func:`_worker_init`)
+_WORKER_STOP: dict = {"stop": None, "stages": None}
+
+#: a running run reports its stages done at most this often (s), and at its last stage
+_STAGES_EVERY_S = 0.5
+
+
+class _StageReport:
+    """``(done, total)`` of one run's stages to ``send(label, done, total)``, at most every
+    :data:`_STAGES_EVERY_S` s and at the last stage (as :meth:`Simulator.run`'s progress)."""
+
+    def __init__(self, label: str, send):
+        self.label, self.send, self.last = label, send, 0.0
+
+    def __call__(self, done: int, total: int, row=None) -> None:
+        now = time.monotonic()
+        if done >= total or now - self.last >= _STAGES_EVERY_S:
+            self.last = now
+            self.send(self.label, done, total)
+
+
+def _queue_sender(queue):
+    def send(label, done, total):
+        try:
+            queue.put_nowait((label, done, total))
+        except Exception:  # a full or closed queue: progress is not worth failing a run
+            pass
+    return send
 
 
 def run_one(spec: Spec, root: str, plugin_data: bytes | None = None,
-            stop=None, checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> RunOutcome:
+            stop=None, checkpoint_every_s: float = CHECKPOINT_EVERY_S,
+            stages: Callable[[str, int, int], None] | None = None) -> RunOutcome:
     """Simulate one spec and write it whole (temporary folder, manifest, then rename).
 
     ``plugin_data`` (from :func:`cocogames.config.plugins.snapshot`) is restored first, so
@@ -164,7 +193,9 @@ def run_one(spec: Spec, root: str, plugin_data: bytes | None = None,
     of wall time (0: never) the run's state is written to its checkpoint
     (:func:`cocogames.sim.checkpoint.checkpoint_path` of its folder), from which a later
     call resumes if it was made for the same scenario; it is removed once the run is written
-    whole. A failure is returned as an outcome, never raised.
+    whole. ``stages(label, done, total)`` (default: the pool worker's queue, if any) hears
+    the run's stages done every half second or so. A failure is returned as an outcome,
+    never raised.
     """
     from cocogames.sim import simulator  # looked up per call, so a patched simulate is used
     final = spec.path(root)
@@ -177,6 +208,10 @@ def run_one(spec: Spec, root: str, plugin_data: bytes | None = None,
         kw = {"checkpoint": ckpt} if checkpoint_every_s > 0 or ckpt.path.is_file() else {}
         if stop is not None:
             kw["stop"] = stop
+        if stages is None and _WORKER_STOP["stages"] is not None:
+            stages = _queue_sender(_WORKER_STOP["stages"])
+        if stages is not None:
+            kw["progress"] = _StageReport(spec.label, stages)
         result = simulator.simulate(spec.scenario, **kw)
         done = len(result.metrics)
         if result.partial and not done:  # stopped in its first stage: nothing to write
@@ -239,7 +274,8 @@ def work_left(specs, root) -> list[tuple[Spec, int]]:
 def execute(specs, root, workers: int | None = None, ray: str | bool | None = None,
             resume: bool = False, progress: Callable[[RunOutcome], None] | None = None,
             mp_context=None, stop=None,
-            checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> list[RunOutcome]:
+            checkpoint_every_s: float = CHECKPOINT_EVERY_S,
+            stages: Callable[[str, int, int], None] | None = None) -> list[RunOutcome]:
     """Run every spec not already complete (with ``resume``); returns one outcome per spec,
     the skipped ones first.
 
@@ -259,6 +295,9 @@ def execute(specs, root, workers: int | None = None, ray: str | bool | None = No
     checkpoint_every_s : how often (s of wall time; 0: never) a running run writes its
         checkpoint, from which a resume continues it instead of starting it over (a run
         killed, or stopped, between two checkpoints redoes the stages since the last)
+    stages : ``stages(label, done, total)``, called in this process as a running run's
+        stages are done (every half second or so, and at its last stage; in this process and
+        on the pool, not on Ray)
     """
     reasons: dict = {}
     todo, outcomes = pending_runs(specs, root, resume, reasons)
@@ -281,7 +320,7 @@ def execute(specs, root, workers: int | None = None, ray: str | bool | None = No
                                    checkpoint_every_s)
         else:
             results = _execute_pool(todo, root, workers, finished, mp_context, stop,
-                                    checkpoint_every_s)
+                                    checkpoint_every_s, stages)
     except Interrupted as exc:
         raise Interrupted(outcomes + exc.outcomes, exc.cancelled, exc.remaining,
                           exc.partial) from None
@@ -292,13 +331,14 @@ def _stopping(stop) -> bool:
     return stop is not None and stop.requested
 
 
-def _worker_init(event=None) -> None:
+def _worker_init(event=None, stages=None) -> None:
     """A pool worker leaves Ctrl-C (sent by the terminal to the whole process group) to the
     parent, which decides what stops and tells the worker through ``event``; SIGTERM keeps
     its default."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _WORKER_STOP["stop"] = _EventStop(event) if event is not None else None
+    _WORKER_STOP["stages"] = stages
 
 
 def _interrupted(out, stopped, remaining: int, killed: int = 0) -> Interrupted:
@@ -308,7 +348,8 @@ def _interrupted(out, stopped, remaining: int, killed: int = 0) -> Interrupted:
     return Interrupted(out, killed + len(stopped) - partial, remaining, partial)
 
 
-def _execute_pool(todo, root, workers, finished, mp_context, stop, checkpoint_every_s):
+def _execute_pool(todo, root, workers, finished, mp_context, stop, checkpoint_every_s,
+                  stages=None):
     workers = workers or os.cpu_count() or 1
     out, stopped = [], []
 
@@ -323,7 +364,8 @@ def _execute_pool(todo, root, workers, finished, mp_context, stop, checkpoint_ev
             if _stopping(stop):
                 raise _interrupted(out, stopped, len(todo) - i)
             try:
-                collect(run_one(spec, root, stop=stop, checkpoint_every_s=checkpoint_every_s))
+                collect(run_one(spec, root, stop=stop, checkpoint_every_s=checkpoint_every_s,
+                                stages=stages))
             except KeyboardInterrupt:  # the second request: stop at once
                 raise _interrupted(out, stopped, len(todo) - i - 1, killed=1) from None
         if stopped:
@@ -332,9 +374,20 @@ def _execute_pool(todo, root, workers, finished, mp_context, stop, checkpoint_ev
     import multiprocessing
     data = plugins.snapshot()
     queue = list(reversed(todo))
-    event = (mp_context or multiprocessing.get_context()).Event()
+    ctx = mp_context or multiprocessing.get_context()
+    event = ctx.Event()
+    heard = ctx.Queue() if stages is not None else None  # the workers' runs' stages
+
+    def relay():
+        while heard is not None:
+            try:
+                message = heard.get_nowait()
+            except Empty:
+                return
+            stages(*message)
+
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp_context,
-                               initializer=_worker_init, initargs=(event,))
+                               initializer=_worker_init, initargs=(event, heard))
     running: set = set()
     killed = False
     try:
@@ -350,6 +403,7 @@ def _execute_pool(todo, root, workers, finished, mp_context, stop, checkpoint_ev
                 break
             done, running = wait_futures(running, timeout=_POLL_S,
                                          return_when=FIRST_COMPLETED)
+            relay()
             for f in done:
                 collect(f.result())
     except KeyboardInterrupt:

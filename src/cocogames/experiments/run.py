@@ -74,7 +74,8 @@ def command_line(sweep: Sweep, seeds_given: bool = False) -> str:
 def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
           resume: bool = False, progress: Callable[[RunOutcome], None] | None = None,
           on_plan: Callable[[int], None] | None = None, stop=None,
-          checkpoint_every_s: float = CHECKPOINT_EVERY_S) -> SweepResult:
+          checkpoint_every_s: float = CHECKPOINT_EVERY_S,
+          stages: Callable[[str, int, int], None] | None = None) -> SweepResult:
     """Run a sweep and write its folder.
 
     Parameters
@@ -86,7 +87,8 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
         ``resume``, which reuses every run made for the same scenario with intact files; the
         folder is locked for the whole sweep.
     seeds : N, a list or ``"0,3,5"`` instead of the file's seeds
-    workers, ray, progress, stop : those of :func:`~cocogames.experiments.execute.execute`
+    workers, ray, progress, stop, stages : those of
+        :func:`~cocogames.experiments.execute.execute`
         (local processes, or Ray: True for a local instance, an address for a cluster; a
         callback per finished run; a stop request)
     on_plan : called with the number of runs before any runs
@@ -106,11 +108,11 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
     check_plugins(sw)
     with output_lock(out, command="coco sweep"):
         return _sweep(sw, out, given, workers, ray, resume, progress, on_plan, stop,
-                      checkpoint_every_s)
+                      checkpoint_every_s, stages)
 
 
 def _sweep(sw, out, seeds_given, workers, ray, resume, progress, on_plan, stop,
-           checkpoint_every_s):
+           checkpoint_every_s, stages):
     root = prepare_output_dir(out, force=resume)
     start = time.perf_counter()
     specs = sw.runs()
@@ -120,7 +122,7 @@ def _sweep(sw, out, seeds_given, workers, ray, resume, progress, on_plan, stop,
         write_text(root / "sweep.toml", sw.text)
     write_shared_plotly(root)
     outcomes = execute(specs, root, workers, ray, resume, progress, stop=stop,
-                       checkpoint_every_s=checkpoint_every_s)
+                       checkpoint_every_s=checkpoint_every_s, stages=stages)
     if stop is not None and stop.requested:
         raise Interrupted(outcomes, 0, 0)
     runs = load_runs(sw, root)

@@ -62,12 +62,13 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
               duration_factor: float = 1.0, progress: Callable | None = None,
               on_plan: Callable[[int], None] | None = None,
               fig3b_cases=FIG3B_CASES, information: str = "network",
-              stop=None) -> ReproductionResult:
+              stop=None, stages: Callable | None = None) -> ReproductionResult:
     """Run the experiments behind ``figures`` and write runs, ``summary.csv``,
     ``claims.json``, ``summary.md``, figures and ``index.html`` under ``out``. An existing
     non-empty ``out`` needs ``resume``; the folder is locked for the whole reproduction.
 
-    ``workers``, ``ray``, ``progress`` and ``stop`` are those of :func:`~.execute.execute`;
+    ``workers``, ``ray``, ``progress``, ``stop`` and ``stages`` are those of
+    :func:`~.execute.execute`;
     ``on_plan`` is called with the number of planned runs before any runs; ``information``
     is every run's ``[information] mode`` ("network" or "perfect"). A stop request (or
     ``KeyboardInterrupt``) raises :class:`~.execute.Interrupted` once the finished runs are
@@ -77,11 +78,13 @@ def reproduce(out, figures=FIGURES, trials: int = 20, backend: str = "analytic",
     check_backend(backend)
     with output_lock(out, command="coco reproduce"):
         return _reproduce(out, figures, trials, backend, workers, ray, resume,
-                          duration_factor, progress, on_plan, fig3b_cases, information, stop)
+                          duration_factor, progress, on_plan, fig3b_cases, information, stop,
+                          stages)
 
 
 def _reproduce(out, figures, trials, backend, workers, ray, resume, duration_factor,
-               progress, on_plan, fig3b_cases, information, stop) -> ReproductionResult:
+               progress, on_plan, fig3b_cases, information, stop,
+               stages=None) -> ReproductionResult:
     root = prepare_output_dir(out, force=resume)
     start = time.perf_counter()
     base = Scenario().replace(game__threads=1, information__mode=information)
@@ -89,7 +92,7 @@ def _reproduce(out, figures, trials, backend, workers, ray, resume, duration_fac
     if on_plan:
         on_plan(len(specs))
     write_shared_plotly(root)  # the runs' report.html pages share it (issue 14)
-    outcomes = execute(specs, root, workers, ray, resume, progress, stop=stop)
+    outcomes = execute(specs, root, workers, ray, resume, progress, stop=stop, stages=stages)
     if stop is not None and stop.requested:  # every run is safe; aggregate on --resume
         raise Interrupted(outcomes, 0, 0)
     # aggregate every finished run in the folder, so that a resume with fewer figures never
