@@ -28,7 +28,8 @@ def _city(controller: str, **kw) -> Scenario:
 
 
 @pytest.mark.parametrize("controller,extra", [
-    ("coco", {}), ("coco", {"game__threads": 2}), ("disk", {}), ("lloyd", {}),
+    ("coco", {}), ("coco", {"game__threads": 2}), ("disk", {"game__threads": 2}),
+    ("lloyd", {}),
     ("coco", {"information__mode": "perfect"})])
 def test_resumed_run_equals_the_run_without_a_break(tmp_path, controller, extra):
     """Oracle: the same scenario run without a break in this process: after 3 stages, a
@@ -44,6 +45,11 @@ def test_resumed_run_equals_the_run_without_a_break(tmp_path, controller, extra)
     del sim
     loaded = C.load_checkpoint(path, sc)
     assert loaded.why == "" and loaded.stage == 3
+    executor = getattr(loaded.simulator.controller, "executor", None)
+    if executor is not None:  # the run's own executor, not the one a controller travels with
+        from cocogames.controllers import make_controller
+        fresh = make_controller(sc).executor
+        assert type(executor) is type(fresh) and executor.threads == fresh.threads
     resumed = loaded.simulator.run()
     assert not resumed.partial and len(resumed.metrics) == sc.n_stages
     pd.testing.assert_frame_equal(_untimed(resumed.metrics), _untimed(whole.metrics))

@@ -64,6 +64,10 @@ def save_checkpoint(sim, path, wall_time_s: float = 0.0) -> Path:
         with open(tmp, "wb") as f:  # the header first: it is read without the simulator
             pickle.dump(header, f, protocol=pickle.HIGHEST_PROTOCOL)
             pickle.dump(sim, f, protocol=pickle.HIGHEST_PROTOCOL)
+            # the controller's executor on its own: a controller pickles with a one-thread
+            # executor (as it travels to a worker), and a resumed run keeps its own
+            pickle.dump(getattr(sim.controller, "executor", None), f,
+                        protocol=pickle.HIGHEST_PROTOCOL)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -125,6 +129,14 @@ def load_checkpoint(path, scenario) -> Loaded:
             sim = pickle.load(f)
         except Exception as exc:  # truncated, or written by code whose classes have changed
             return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
+        try:
+            executor = pickle.load(f)
+        except EOFError:  # written before the executor was kept
+            executor = None
+        except Exception as exc:
+            return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
+    if executor is not None:
+        sim.controller.executor = executor
     from .simulator import compile_kernels
     sim.wall_before_s = float(header["wall_time_s"])
     compile_kernels(sim.scenario, type(sim.controller))  # as a new Simulator would
