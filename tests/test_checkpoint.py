@@ -196,6 +196,13 @@ def test_a_sweep_killed_mid_run_resumes_from_the_checkpoint(tmp_path, monkeypatc
             pd.testing.assert_frame_equal(_untimed(a), _untimed(b))
 
 
+def test_the_command_lines_default_period_is_the_librarys():
+    """Oracle: :data:`CHECKPOINT_EVERY_S`. `coco sweep --checkpoint-every` writes the
+    library's default as a literal (the command line does not import the simulator to start)."""
+    option = next(p for p in main.commands["sweep"].params if p.name == "checkpoint_every")
+    assert option.default == C.CHECKPOINT_EVERY_S
+
+
 def test_runs_not_resumed_ignore_a_checkpoint_left_in_their_folder(tmp_path):
     """Oracle: the checkpoint's stage. The executor without ``resume`` (a batch starting over
     in a folder) starts every run at stage 0 and removes the checkpoint it finds."""

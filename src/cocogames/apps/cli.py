@@ -305,10 +305,9 @@ def _preflight(scenarios, yes: bool, console, workers: int = 1, done_stages=None
                 f"the run would take {worst.describe_time()}")
         raise click.ClickException(f"{setting}: {what}; pass --yes to run anyway, or {change}")
     if total > SHOW_ESTIMATE_S:
-        what = (f"about {format_seconds(total)} for {len(estimates)} runs" if many
-                else worst.describe_time() if not any(done_stages)
-                else f"about {format_seconds(total)}")
         resumed = sum(k > 0 for k in done_stages)
+        what = (f"about {format_seconds(total)}" + (f" for {len(estimates)} runs" if many else "")
+                if many or resumed else worst.describe_time())
         if complete or resumed:
             what += (f" left, {complete} complete"
                      + (f", {resumed} to continue from "

@@ -49,6 +49,7 @@ from cocogames.sim.checkpoint import (
     Checkpointer,
     checkpoint_path,
     checkpoint_stage,
+    clear_checkpoint,
 )
 from cocogames.sim.result import RUN_FILES, write_run
 
@@ -205,7 +206,7 @@ def run_one(spec: Spec, root: str, plugin_data: bytes | None = None,
                         on_skip=lambda why: print(f"{spec.label}: {why}", file=sys.stderr))
     try:
         plugins.restore(plugin_data)
-        kw = {"checkpoint": ckpt} if checkpoint_every_s > 0 or ckpt.path.is_file() else {}
+        kw = {"checkpoint": ckpt}
         if stop is not None:
             kw["stop"] = stop
         if stages is None and _WORKER_STOP["stages"] is not None:
@@ -243,12 +244,8 @@ def pending_runs(specs, root, resume: bool, reasons: dict | None = None
         path = spec.path(root)
         for stale in stale_siblings(path):
             shutil.rmtree(stale, ignore_errors=True)  # left by an interrupted run
-        ckpt = checkpoint_path(path)
-        for stale in ckpt.parent.glob(f"{ckpt.name}.tmp-*"):  # a checkpoint cut short
-            stale.unlink(missing_ok=True)
-        if not resume:  # a run not resumed starts at its beginning
-            ckpt.unlink(missing_ok=True)
-        why = check_run(path, spec.scenario, REQUIRED_FILES) if path.exists() else "missing"
+        clear_checkpoint(path, keep=resume)  # a run not resumed starts at its beginning
+        why = _why_not_reused(spec, path)
         if resume and why is None:
             skipped.append(RunOutcome(spec, ok=True, skipped=True))
             continue
@@ -262,13 +259,14 @@ def work_left(specs, root) -> list[tuple[Spec, int]]:
     """What a resume in ``root`` would run: every spec whose folder does not hold a run it
     would reuse (see :func:`pending_runs`), with the stages its checkpoint has done (0: none
     usable). Reads only (manifests, checksums, checkpoint headers)."""
-    left = []
-    for spec in specs:
-        path = spec.path(root)
-        if path.exists() and check_run(path, spec.scenario, REQUIRED_FILES) is None:
-            continue
-        left.append((spec, checkpoint_stage(checkpoint_path(path), spec.scenario)))
-    return left
+    return [(spec, checkpoint_stage(checkpoint_path(spec.path(root)), spec.scenario))
+            for spec in specs if _why_not_reused(spec, spec.path(root)) is not None]
+
+
+def _why_not_reused(spec: Spec, path: Path) -> str | None:
+    """Why the run in ``path`` cannot stand for ``spec`` ("missing" if there is none), or
+    None when a resume reuses it."""
+    return check_run(path, spec.scenario, REQUIRED_FILES) if path.exists() else "missing"
 
 
 def execute(specs, root, workers: int | None = None, ray: str | bool | None = None,

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["CHECKPOINT_EVERY_S", "Checkpointer", "Loaded", "checkpoint_path",
-           "checkpoint_stage", "load_checkpoint", "save_checkpoint"]
+           "checkpoint_stage", "clear_checkpoint", "load_checkpoint", "save_checkpoint"]
 
 #: how often (s of wall time) a long run writes its checkpoint by default: a run shorter
 #: than this never writes one
@@ -49,6 +49,21 @@ def checkpoint_path(run_dir) -> Path:
     return run_dir.parent / f".{run_dir.name}.checkpoint"
 
 
+def _temporary(path: Path) -> Path:
+    """Where a checkpoint of ``path`` is written before it replaces ``path``."""
+    return path.parent / f"{path.name}.tmp-{os.getpid()}"
+
+
+def clear_checkpoint(run_dir, keep: bool = False) -> None:
+    """Remove what a checkpoint write cut short (a kill) left next to ``run_dir``, and its
+    checkpoint too unless ``keep``."""
+    path = checkpoint_path(run_dir)
+    for stale in path.parent.glob(f"{path.name}.tmp-*"):
+        stale.unlink(missing_ok=True)
+    if not keep:
+        path.unlink(missing_ok=True)
+
+
 def save_checkpoint(sim, path, wall_time_s: float = 0.0) -> Path:
     """Write ``sim`` (a :class:`~cocogames.sim.Simulator` between stages) to ``path``,
     atomically; ``wall_time_s``: the wall time the run has taken so far."""
@@ -57,7 +72,7 @@ def save_checkpoint(sim, path, wall_time_s: float = 0.0) -> Path:
         raise RuntimeError("a checkpoint is taken between stages, of a run that can go on")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f"{path.name}.tmp-{os.getpid()}"
+    tmp = _temporary(path)
     header = {"format": _FORMAT, "version": package_version(), "scenario": sim.scenario,
               "stage": sim.stage, "wall_time_s": float(wall_time_s)}
     try:
@@ -79,12 +94,11 @@ def save_checkpoint(sim, path, wall_time_s: float = 0.0) -> Path:
 @dataclass(frozen=True)
 class Loaded:
     """What :func:`load_checkpoint` found: the simulator (None if unusable) and, when it is
-    None, why; ``stage``: the stages it has done; ``wall_time_s``: their wall time."""
+    None, why; ``stage``: the stages it has done."""
 
     simulator: object | None
     why: str = ""
     stage: int = 0
-    wall_time_s: float = 0.0
 
 
 def _header(f, scenario) -> tuple[dict | None, str]:
@@ -127,20 +141,15 @@ def load_checkpoint(path, scenario) -> Loaded:
             return Loaded(None, why)
         try:
             sim = pickle.load(f)
-        except Exception as exc:  # truncated, or written by code whose classes have changed
-            return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
-        try:
             executor = pickle.load(f)
-        except EOFError:  # written before the executor was kept
-            executor = None
-        except Exception as exc:
+        except Exception as exc:  # truncated, or written by code whose classes have changed
             return Loaded(None, f"checkpoint unreadable ({type(exc).__name__})")
     if executor is not None:
         sim.controller.executor = executor
     from .simulator import compile_kernels
     sim.wall_before_s = float(header["wall_time_s"])
     compile_kernels(sim.scenario, type(sim.controller))  # as a new Simulator would
-    return Loaded(sim, stage=int(header["stage"]), wall_time_s=sim.wall_before_s)
+    return Loaded(sim, stage=int(header["stage"]))
 
 
 class Checkpointer:
