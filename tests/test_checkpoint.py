@@ -76,9 +76,12 @@ def test_checkpoint_of_another_scenario_or_version_or_truncated_is_not_used(tmp_
     data = path.read_bytes()
     path.write_bytes(data[:len(data) // 2])
     assert C.load_checkpoint(path, sc).why.startswith("checkpoint unreadable")
-    ck = C.Checkpointer(path)
+    said = []
+    ck = C.Checkpointer(path, on_skip=said.append)
     assert ck.resume(sc) is None and ck.why_not.startswith("checkpoint unreadable")
     assert not path.exists() and ck.resumed_from == 0
+    assert said == [f"its checkpoint was not used ({ck.why_not}) and is removed; the run "
+                    "starts at stage 0"]
 
 
 def test_checkpointer_writes_on_its_period_and_not_after_the_last_stage(tmp_path):
@@ -194,6 +197,33 @@ def test_a_sweep_killed_mid_run_resumes_from_the_checkpoint(tmp_path, monkeypatc
             a = pd.read_parquet(tmp_path / "clean" / "runs" / spec / name)
             b = pd.read_parquet(tmp_path / "out" / "runs" / spec / name)
             pd.testing.assert_frame_equal(_untimed(a), _untimed(b))
+
+
+def test_a_resumed_sweep_says_when_a_checkpoint_is_not_used(tmp_path):
+    """Oracle: the checkpoint's bytes. A checkpoint cut short (a disk that filled up) under
+    `coco sweep --resume`: the run says in one line, naming it, that its checkpoint was not
+    used, and runs from stage 0 to the metrics of the unbroken sweep."""
+    from cocogames.experiments import load_sweep
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP)
+    clean = sweep(path, tmp_path / "clean", workers=1)
+    spec = load_sweep(path).runs()[0]
+    sim = Simulator(spec.scenario)
+    sim.step()
+    ck = C.save_checkpoint(sim, C.checkpoint_path(spec.path(tmp_path / "out")))
+    ck.write_bytes(ck.read_bytes()[:-100])
+    res = CliRunner().invoke(main, ["sweep", str(path), "--out", str(tmp_path / "out"),
+                                    "--resume", "--workers", "1", "--yes", "--quiet"])
+    assert res.exit_code == 0, res.output
+    line = next(t for t in res.output.splitlines() if "checkpoint" in t)
+    assert line.startswith(f"{spec.label}: its checkpoint was not used (checkpoint "
+                           "unreadable (")  # the error's name: how the pickle was cut
+    assert line.endswith(") and is removed; the run starts at stage 0")
+    assert "continued" not in res.output and not ck.exists()
+    for run in clean.runs["run"]:
+        a = pd.read_parquet(tmp_path / "clean" / "runs" / run / "metrics.parquet")
+        b = pd.read_parquet(tmp_path / "out" / "runs" / run / "metrics.parquet")
+        pd.testing.assert_frame_equal(_untimed(a), _untimed(b))
 
 
 def test_the_command_lines_default_period_is_the_librarys():

@@ -155,9 +155,10 @@ def load_checkpoint(path, scenario) -> Loaded:
 class Checkpointer:
     """Writes a run's checkpoint to ``path`` every ``every_s`` seconds of wall time, from
     :meth:`Simulator.run` after each stage (the checkpoint's wall time adds the simulator's
-    :attr:`~cocogames.sim.Simulator.wall_before_s`). ``on_skip(message)`` is told once if
-    the run cannot be checkpointed (its backend does not pickle). :meth:`resume` loads the
-    checkpoint already at ``path``, if it is usable."""
+    :attr:`~cocogames.sim.Simulator.wall_before_s`). ``on_skip(message)`` is told, in one
+    line, what is not done: a checkpoint found at ``path`` cannot be used (it is removed and
+    the run starts at stage 0), or the run cannot be checkpointed (its backend does not
+    pickle). :meth:`resume` loads the checkpoint already at ``path``, if it is usable."""
 
     #: the period is at least this many times the last write's duration
     stretch = 10.0
@@ -177,14 +178,17 @@ class Checkpointer:
 
     def resume(self, scenario):
         """The simulator of the checkpoint at :attr:`path` if it runs ``scenario`` (see
-        :func:`load_checkpoint`), else None; an unusable one is removed, and why is kept in
-        :attr:`why_not`."""
+        :func:`load_checkpoint`), else None; an unusable one is removed, why is kept in
+        :attr:`why_not`, and ``on_skip`` is told."""
         if not self.path.is_file():
             return None
         loaded = load_checkpoint(self.path, scenario)
         if loaded.simulator is None:
             self.why_not = loaded.why
             self.discard()
+            if self.on_skip is not None:
+                self.on_skip(f"its checkpoint was not used ({loaded.why}) and is removed; "
+                             "the run starts at stage 0")
             return None
         self.resumed_from = loaded.stage
         self._start = self._last = time.perf_counter()
