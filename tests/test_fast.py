@@ -366,6 +366,105 @@ def test_pair_cache_gives_the_same_floats_as_computing_each_table():
     np.testing.assert_array_equal(copy.tables(evalp, pu, pv, ch), fresh)
 
 
+@pytest.mark.golden
+def test_lent_pair_tables_are_the_computed_ones_and_outlive_a_flood():
+    """Oracle: the tables computed afresh. A lease reads the cache's store in place: pair k
+    is ``store[slots[k]]`` (transposed where ``flip[k]``), the same floats as computing it;
+    its slots are not reused while it lives, however many tables are stored meanwhile, and
+    are given back when it is collected; a lease larger than half the store is refused."""
+    import gc
+
+    from cocogames.config import ChannelParams
+    from cocogames.game.fast import PairCache, _pair_store, _to_rss
+    rng = np.random.default_rng(1)
+    ch = ChannelParams()
+
+    def fresh(evalp, pu, pv):
+        return _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64), 1.0), ch)
+
+    def read(lease):
+        t = lease.store[lease.slots]
+        return np.where(lease.flip[:, None, None], t.transpose(0, 2, 1), t)
+
+    cache = PairCache(max_tables=16)
+    evalp = np.ascontiguousarray(rng.normal(0, 30, (4, 9, 3)))
+    pu, pv = np.array([0, 2, 3]), np.array([1, 0, 1])  # (2, 0) and (3, 1): flipped ids
+    cache.tables(evalp, pu[:1], pv[:1], ch)  # one of the three already stored
+    lease = cache.lend(evalp, pu, pv, ch)
+    assert lease.flip.any() and cache._lent == 3
+    np.testing.assert_array_equal(read(lease), fresh(evalp, pu, pv))
+    for _ in range(5):  # 50 other tables through a store of 16 slots
+        other = np.ascontiguousarray(rng.normal(0, 30, (6, 9, 3)))
+        qu, qv = np.triu_indices(6, 1)
+        np.testing.assert_array_equal(cache.tables(other, qu, qv, ch), fresh(other, qu, qv))
+    np.testing.assert_array_equal(read(lease), fresh(evalp, pu, pv))
+    assert cache.lend(evalp, *np.triu_indices(4, 1), ch) is None  # 3 + 6 > 16 / 2
+    del lease
+    gc.collect()
+    assert cache._lent == 0 and not cache._pins.any()
+    again = cache.lend(evalp, *np.triu_indices(4, 1), ch)
+    np.testing.assert_array_equal(read(again), fresh(evalp, *np.triu_indices(4, 1)))
+
+
+def test_the_pair_cache_grows_with_the_swarm():
+    """Oracle: hand values of 64 tables per UAV within [16 384, 262 144]. The fast solver
+    told the swarm's size grows its cache (never shrinks it); a grown cache starts afresh,
+    the tables lent before stay readable, and a pickled one keeps its size."""
+    import pickle
+
+    from cocogames.config import ChannelParams
+    from cocogames.game.fast import FastSolver, _pair_store, _to_rss
+    from cocogames.game.fast.pairs import cache_tables
+    assert [cache_tables(n) for n in (3, 256, 1000, 4000, 10000)] == [
+        16384, 16384, 64000, 256000, 262144]
+    solver = FastSolver()
+    ch = ChannelParams()
+    evalp = np.ascontiguousarray(np.random.default_rng(2).normal(0, 30, (3, 9, 3)))
+    pu, pv = np.array([0, 1]), np.array([1, 2])
+    lease = solver.pair_cache.lend(evalp, pu, pv, ch)
+    solver.plan_for(1000)
+    assert solver.pair_cache.max_tables == 64000
+    solver.plan_for(5)
+    assert solver.pair_cache.max_tables == 64000
+    fresh = _to_rss(_pair_store(evalp, pu, pv, 1.0), ch)
+    np.testing.assert_array_equal(lease.store[lease.slots], fresh)  # flip: none here
+    np.testing.assert_array_equal(solver.pair_cache.tables(evalp, pu, pv, ch), fresh)
+    assert solver.pair_cache._store.shape[0] == 64000 and solver.pair_cache.misses == 4
+    assert pickle.loads(pickle.dumps(solver)).pair_cache.max_tables == 64000
+
+
+def test_lending_pair_tables_changes_no_decision():
+    """Oracle: the same run with every table copied out of the cache (two code paths in one
+    process). CoCo with network information in the city preset, where each UAV's game reads
+    the tables in place: the trajectory and every metric but wall times are equal."""
+    from cocogames.config import Scenario, SwarmParams
+    from cocogames.game.fast import PairCache
+    from cocogames.sim import simulate
+    sc = Scenario(preset="city", swarm=SwarmParams(n_uavs=24)).replace(controller="coco",
+                                                                       duration=6)
+    real = PairCache.lend
+    lent_to = []
+
+    def counted(self, *a):
+        lease = real(self, *a)
+        lent_to.append(lease is not None)
+        return lease
+
+    try:
+        PairCache.lend = counted
+        lent = simulate(sc)
+        assert sum(lent_to) == len(lent_to) > 24  # every view's game read in place
+        PairCache.lend = lambda self, *a: None
+        copied = simulate(sc)
+    finally:
+        PairCache.lend = real
+    timed = [c for c in lent.metrics.columns if c.endswith("_time_s")]
+    import pandas as pd
+    pd.testing.assert_frame_equal(lent.metrics.drop(columns=timed),
+                                  copied.metrics.drop(columns=timed))
+    pd.testing.assert_frame_equal(lent.trajectory, copied.trajectory)
+
+
 # --- altitude decisions (issue 27): candidates at several altitudes -------------------------
 
 _VERTICAL = Vertical(10.0, 80.0, 3.0)

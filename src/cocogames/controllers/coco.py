@@ -274,6 +274,7 @@ class CocoController(Controller):
         to it (renormalised over the actions i's game deems feasible for them; left free where
         it puts no mass there)."""
         heard = self._heard
+        self.solver.plan_for(obs.n_uavs)
 
         def solve(shared, i):  # a function of its arguments only: executors may ship it
             self, obs, heard = shared

@@ -251,6 +251,10 @@ class StageSolver(ABC):
         stage of a run compiles anything (default: nothing to do). Called by the controller's
         ``reset``, after its warm-up game."""
 
+    def plan_for(self, n_uavs: int) -> None:
+        """Told the swarm's size before the games of a stage from the UAVs' own views, one
+        per UAV (default: nothing to do; the fast solver sizes its cache of pair tables)."""
+
     def prepare(self, tables: StageTables) -> Any:
         """Stage-wide work shared by every local game of the stage (default: none). What it
         returns is passed to each :meth:`solve` call of the stage."""

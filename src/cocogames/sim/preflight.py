@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 from cocogames.config import ConfigError, Scenario
 from cocogames.config.scenario import city_geometry
+from cocogames.game.fast.pairs import cache_tables
 from cocogames.models.channel import coverage_horizon_m, link_cutoff_m
 
 __all__ = ["Estimate", "estimate", "machine_memory_bytes", "check_fits", "advice", "value_of",
@@ -57,7 +58,6 @@ _C_STEP_UAV = 8e-6     # per integration step of the double integrator
 _C_STEP_UE = (5e-6, 4e-6)  # per goal_walk step: fixed, and per UE with ORCA
 _C_ADAPT = 2e-7        # per substep x (UAV x cell + UAV x basis²) of the adaptive law
 
-_PAIR_CACHE_TABLES = 16384  # the fast solver's pair-table cache (game.fast.PairCache)
 _ROW_BYTES = 400       # one trajectory row held in memory (a tuple of 8 Python objects)
 
 
@@ -269,7 +269,7 @@ def estimate(sc: Scenario) -> Estimate:
     tables = 72.0 * n * A
     pairs = 8.0 * (n * max(P - 1.0, 0.0) / 2.0) * A * A if game else 0.0
     if game and sc.information.mode == "network" and sc.game.solve == "distributed":
-        pairs = min(pairs, 8.0 * _PAIR_CACHE_TABLES * A * A)  # the solver's bounded cache
+        pairs = min(pairs, 8.0 * cache_tables(n) * A * A)  # the solver's bounded cache
     per_game = 16.0 * P * R_reach * A if game else 0.0
     # the ROI's bounding box and the payoff metric: the whole n x R evaluation where the
     # horizon drops no cell, else one UAV's neighbourhood over the cells within reach at a time

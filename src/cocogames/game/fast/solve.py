@@ -20,7 +20,7 @@ from .coverage import (
     _weighted_rows,
 )
 from .mean_field import _mean_field_kernel
-from .pairs import PairCache, _pair_tables
+from .pairs import PairCache, _pair_tables, cache_tables
 from .rss import _to_rss, _to_ue_rss
 from .stage import FastStage
 from .structures import Candidates, Discs, Neighbours, Pairs, Payoff
@@ -37,6 +37,9 @@ class FastSolver(StageSolver):
 
     def __init__(self):
         self.pair_cache = PairCache()
+
+    def plan_for(self, n_uavs: int) -> None:
+        self.pair_cache.grow(cache_tables(n_uavs))
 
     def prepare(self, tables: StageTables) -> FastStage:
         return FastStage.build(tables, cache=self.pair_cache)
@@ -108,7 +111,10 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
         gq = members[nb.idx]
         pid = stage.pair_id[gp, gq].astype(np.int64)
         if (pid >= 0).all():
-            pairs = Pairs(stage.pairs, pid, gp > gq)
+            flip = gp > gq  # the table is (min, max)'s, unless the stage stores it flipped
+            if stage.pair_flip is not None:
+                flip ^= stage.pair_flip[gp, gq]
+            pairs = Pairs(stage.pairs, pid, flip)
     if pairs is None:
         pairs = Pairs(_to_rss(_pair_tables(cand, nb), ch), np.arange(E, dtype=np.int64),
                       np.zeros(E, dtype=bool))

@@ -14,7 +14,7 @@ from cocogames.models.channel import coverage_horizon_m
 from ..horizon import TileGrid, Tiles, crop_to_discs, roi_structures
 from ..solver import StageTables
 from .coverage import _horizon_rows, _weighted_rows
-from .pairs import PairCache, _pair_store
+from .pairs import PairCache, PairLease, _pair_store
 from .rss import _to_rss, _to_ue_rss, _ue_gap, a2g_fields
 from .structures import Candidates, Cells, Discs
 
@@ -40,7 +40,10 @@ class FastStage:
         its members' horizons reach (:func:`~cocogames.game.horizon.crop`)
     pairs, pair_id : the pairwise RSS tables ``[U, A, A]`` dBm of every UAV pair within the
         hop limit (either way) and the id of each ordered pair's table (``-1``: none); a pair
-        sits in ~|N_i| local games, so its table is computed once here
+        sits in ~|N_i| local games, so its table is computed once here. The table of (u, v)
+        is ``psi(e_min(a), e_max(b))`` of the two ids, or its transpose where ``pair_flip``
+        (``[n, n]`` bool; None: nowhere), as when ``pairs`` is a :class:`PairCache`'s store
+        read in place (``pair_lease`` holds its slots for as long as this stage lives)
     """
 
     tables: StageTables
@@ -60,6 +63,8 @@ class FastStage:
     #: equivalent distances (:class:`~cocogames.game.fast.structures.Candidates`)
     eq: bool = False
     horizons: dict | None = None  #: per-game horizons (``eq``), by height gap
+    pair_flip: np.ndarray | None = None
+    pair_lease: PairLease | None = None
 
     def game_horizon(self, game) -> float:
         """The coverage horizon (m) of a local game: the stage's, or with ``eq`` the one at
@@ -134,22 +139,30 @@ class FastStage:
             zhi = zc
         centres = np.column_stack([centre, zc])
         cells, weights, tiles, grid, totals = roi_structures(tables.roi)
-        pairs = pair_id = None
+        pairs = pair_id = flip = lease = None
         if share_pairs:
             hops = tables.hop_counts
             k = tables.game.hop_limit
             near = (hops <= k) | (hops.T <= k)
             pu, pv = np.nonzero(np.triu(near, 1))
             pair_id = np.full(hops.shape, -1, dtype=np.int32)
-            pair_id[pu, pv] = pair_id[pv, pu] = np.arange(len(pu), dtype=np.int32)
             evalp = np.ascontiguousarray(evalp)
-            if cache is not None and len(pu) <= cache.max_tables // 4:  # a local view's pairs
-                pairs = cache.tables(evalp, pu, pv, tables.channel)
+            ch = tables.channel
+            view = cache is not None and len(pu) <= cache.max_tables // 4  # a local view's
+            lease = cache.lend(evalp, pu, pv, ch) if view else None
+            if lease is not None:  # read in the cache's store, not copied
+                pairs = lease.store
+                pair_id[pu, pv] = pair_id[pv, pu] = lease.slots
+                flip = np.zeros(hops.shape, dtype=bool)
+                flip[pu, pv] = flip[pv, pu] = lease.flip
             else:
-                pairs = _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64),
-                                            tables.channel.ref_distance_m), tables.channel)
+                pair_id[pu, pv] = pair_id[pv, pu] = np.arange(len(pu), dtype=np.int32)
+                pairs = (cache.tables(evalp, pu, pv, ch) if view else
+                         _to_rss(_pair_store(evalp, pu.astype(np.int64), pv.astype(np.int64),
+                                             ch.ref_distance_m), ch))
         gap = _ue_gap(tables)
         eq = bool(varying and tables.channel.ue_model != "log_distance")
         return cls(tables, centres, rad * (1.0 + 1e-12) + 1e-9, cells, weights, tiles,
                    coverage_horizon_m(tables.game, tables.channel, gap), grid, pairs, pair_id,
-                   totals, gap, np.ascontiguousarray(zhi, dtype=float), eq, {} if eq else None)
+                   totals, gap, np.ascontiguousarray(zhi, dtype=float), eq, {} if eq else None,
+                   flip, lease)
