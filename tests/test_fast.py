@@ -406,6 +406,50 @@ def test_lent_pair_tables_are_the_computed_ones_and_outlive_a_flood():
     np.testing.assert_array_equal(read(again), fresh(evalp, *np.triu_indices(4, 1)))
 
 
+def test_leases_on_four_threads_read_their_own_tables():
+    """Oracle: the tables computed afresh, and the invariant that a lent slot is not reused.
+    Four threads lend and copy tables of pairs drawn from 12 beliefs through a cache of 40
+    slots (evictions and refused leases all the time); every lease, read after the others
+    have stored tables meanwhile, holds the computed floats, and when all are gone no slot is
+    lent."""
+    import gc
+    import threading
+
+    from cocogames.config import ChannelParams
+    from cocogames.game.fast import PairCache, _pair_store, _to_rss
+    ch = ChannelParams()
+    pool = np.ascontiguousarray(np.random.default_rng(3).normal(0, 30, (12, 9, 3)))
+    cache = PairCache(max_tables=40)
+    bad = []
+
+    def work(seed):
+        rng = np.random.default_rng(seed)
+        for _ in range(150):
+            rows = rng.choice(12, size=5, replace=False)
+            evalp = np.ascontiguousarray(pool[rows])
+            pu, pv = np.triu_indices(5, 1)
+            k = rng.integers(3, len(pu) + 1)
+            pu, pv = pu[:k], pv[:k]
+            fresh = _to_rss(_pair_store(evalp, pu, pv, 1.0), ch)
+            lease = cache.lend(evalp, pu, pv, ch)
+            got = cache.tables(evalp, pu, pv, ch) if lease is None else None
+            cache.tables(evalp, pv, pu, ch)  # others' tables stored meanwhile
+            if lease is not None:
+                t = lease.store[lease.slots]
+                got = np.where(lease.flip[:, None, None], t.transpose(0, 2, 1), t)
+            if not np.array_equal(got, fresh):
+                bad.append(seed)
+            del lease
+
+    threads = [threading.Thread(target=work, args=(s,)) for s in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    gc.collect()
+    assert not bad and cache._lent == 0 and not cache._pins.any() and cache.hits > 0
+
+
 def test_the_pair_cache_grows_with_the_swarm():
     """Oracle: hand values of 64 tables per UAV within [16 384, 262 144]. The fast solver
     told the swarm's size grows its cache (never shrinks it); a grown cache starts afresh,
@@ -433,15 +477,17 @@ def test_the_pair_cache_grows_with_the_swarm():
     assert pickle.loads(pickle.dumps(solver)).pair_cache.max_tables == 64000
 
 
-def test_lending_pair_tables_changes_no_decision():
+@pytest.mark.parametrize("threads", [1, 2])
+def test_lending_pair_tables_changes_no_decision(threads):
     """Oracle: the same run with every table copied out of the cache (two code paths in one
     process). CoCo with network information in the city preset, where each UAV's game reads
-    the tables in place: the trajectory and every metric but wall times are equal."""
+    the tables in place (on two threads, two games hold leases at once): the trajectory and
+    every metric but wall times are equal."""
     from cocogames.config import Scenario, SwarmParams
     from cocogames.game.fast import PairCache
     from cocogames.sim import simulate
-    sc = Scenario(preset="city", swarm=SwarmParams(n_uavs=24)).replace(controller="coco",
-                                                                       duration=6)
+    sc = Scenario(preset="city", swarm=SwarmParams(n_uavs=24)).replace(
+        controller="coco", duration=6, game__threads=threads)
     real = PairCache.lend
     lent_to = []
 
