@@ -451,25 +451,25 @@ def test_leases_on_four_threads_read_their_own_tables():
 
 
 def test_the_pair_cache_grows_with_the_swarm():
-    """Oracle: hand values of 64 tables per UAV within [16 384, 262 144]. The fast solver
-    told the swarm's size grows its cache (never shrinks it); a grown cache starts afresh,
-    the tables lent before stay readable, and a pickled one keeps its size."""
+    """Oracle: hand values of 64 tables per UAV within [16 384, 65 536]. The fast solver
+    told the swarm's size sizes its cache; a resized cache starts afresh, the tables lent
+    before stay readable, and a pickled one keeps its size."""
     import pickle
 
     from cocogames.config import ChannelParams
     from cocogames.game.fast import FastSolver, _pair_store, _to_rss
     from cocogames.game.fast.pairs import cache_tables
     assert [cache_tables(n) for n in (3, 256, 1000, 4000, 10000)] == [
-        16384, 16384, 64000, 256000, 262144]
+        16384, 16384, 64000, 65536, 65536]
     solver = FastSolver()
     ch = ChannelParams()
     evalp = np.ascontiguousarray(np.random.default_rng(2).normal(0, 30, (3, 9, 3)))
     pu, pv = np.array([0, 1]), np.array([1, 2])
     lease = solver.pair_cache.lend(evalp, pu, pv, ch)
-    solver.plan_for(1000)
-    assert solver.pair_cache.max_tables == 64000
     solver.plan_for(5)
-    assert solver.pair_cache.max_tables == 64000
+    assert solver.pair_cache.max_tables == 16384 and solver.pair_cache._store is not None
+    solver.plan_for(1000)
+    assert solver.pair_cache.max_tables == 64000 and solver.pair_cache._store is None
     fresh = _to_rss(_pair_store(evalp, pu, pv, 1.0), ch)
     np.testing.assert_array_equal(lease.store[lease.slots], fresh)  # flip: none here
     np.testing.assert_array_equal(solver.pair_cache.tables(evalp, pu, pv, ch), fresh)

@@ -21,10 +21,13 @@ __all__ = ["PairCache", "PairLease", "cache_tables"]
 #: MAX_TABLES]``: a stage of network information reads a pair's table in every view that
 #: holds the same two beliefs, and a cache smaller than a stage's tables evicts them before
 #: they are read again (the city preset at n = 1000: 34 600 misses a stage with 16 384 tables,
-#: 11 100 with 32 per UAV, 3 100 with 64 and with 128; ``tests/test_fast.py``)
+#: 11 100 with 32 per UAV, 3 100 with 64 and with 128). A miss costs about 36 us (the
+#: distances and their logarithms); a table 19 kB with 49 actions, so the bound keeps the
+#: store to 1.2 GiB (at n = 4000, 262 144 tables saved 7 % of a stage over 16 384, for
+#: 4.7 GiB: docs/speed.md)
 TABLES_PER_UAV = 64
 MIN_TABLES = 16384
-MAX_TABLES = 262144  # 4.7 GiB of tables with 49 actions
+MAX_TABLES = 65536
 
 
 def cache_tables(n_uavs: int) -> int:
@@ -116,11 +119,11 @@ class PairCache:
         self.hits = 0
         self.misses = 0
 
-    def grow(self, max_tables: int) -> None:
-        """Hold up to ``max_tables`` tables from now on (never fewer than now); growing
-        starts the store afresh (tables lent before stay readable)."""
+    def resize(self, max_tables: int) -> None:
+        """Hold up to ``max_tables`` tables from now on; a new size starts the store afresh
+        (tables lent before stay readable)."""
         with self._lock:
-            if max_tables > self.max_tables:
+            if int(max_tables) != self.max_tables:
                 self.max_tables = int(max_tables)
                 self._store = None  # the next lookup resets to the new size
 

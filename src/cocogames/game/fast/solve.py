@@ -39,7 +39,7 @@ class FastSolver(StageSolver):
         self.pair_cache = PairCache()
 
     def plan_for(self, n_uavs: int) -> None:
-        self.pair_cache.grow(cache_tables(n_uavs))
+        self.pair_cache.resize(cache_tables(n_uavs))
 
     def prepare(self, tables: StageTables) -> FastStage:
         return FastStage.build(tables, cache=self.pair_cache)
