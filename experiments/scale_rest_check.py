@@ -11,13 +11,14 @@ one thread per run, the ``scale`` preset's other defaults.
 is "mean"); ``--set seed=1`` runs another seed. Each run prints one JSON line: rule, norm,
 pairwise norm, alpha_b, wall time, and per stage the average UE RSS, the ROI coverage (the
 game's objective: the ROI-weighted expected RSS of the best UAV at each cell, dBm) and the
-mean speed.
+mean speed; while a run runs, a line per stage on stderr says how far it is.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 import numpy as np
@@ -54,7 +55,14 @@ def run(n: int, duration: float, rule: str, alpha_b: float, norm: str = "reach",
                         game__threads=threads, game__coverage_norm=norm,
                         game__pairwise_norm=pairwise, **(changes or {}))
     start = time.perf_counter()
-    res = simulate(sc)
+    label = f"n = {n}, {rule} rule, {norm} norm, {pairwise} pairwise, alpha_b = {alpha_b}"
+
+    def progress(done, total, row):  # a run of n = 1000 takes minutes: say how far it is
+        print(f"{label}: stage {done} of {total}, average UE RSS "
+              f"{row['avg_ue_rss_dbm']:.2f} dBm, mean speed {row['mean_speed']:.2f} m/s, "
+              f"{time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+
+    res = simulate(sc, progress=progress)
     m = res.metrics
     return {"n_uavs": n, "rule": rule, "norm": norm, "pairwise": pairwise, "alpha_b": alpha_b,
             **(changes or {}),
