@@ -196,14 +196,24 @@ def test_preflight_estimates_the_city():
 def test_a_small_city_run_moves_toward_the_hotspots():
     """Oracle: a statistical expectation on a short run (16 UAVs from 2 depots, 15 s): the
     swarm leaves the depots (mean speed > 1 m/s from t = 5 s) and the average UE RSS at the
-    end is above the start; the ROI of every stage sums to 1 (invariant)."""
+    end is above the start; the ROI of every stage, rebuilt from its recorded UE positions,
+    sums to 1 (invariant), and the result keeps the first and the last of them, equal to the
+    ones rebuilt (a deterministic function of the positions)."""
     from cocogames.sim.simulator import simulate
-    res = simulate(_city(16, duration=15.0, game__threads=1))
+    from cocogames.world.ues import roi_of
+    sc = _city(16, duration=15.0, game__threads=1)
+    res = simulate(sc)
     m = res.metrics
     assert (m.loc[m["t"] >= 5, "mean_speed"] > 1.0).all()
     assert m["avg_ue_rss_dbm"].iloc[-1] > m["avg_ue_rss_dbm"].iloc[0]
-    for roi in res.rois:
+    ue = res.trajectory[res.trajectory["kind"] == "ue"]
+    rebuilt = [roi_of(sc, ue[ue["t"] == t][["x", "y"]].to_numpy()) for t in m["t"]]
+    for roi in rebuilt:
         assert roi.weights.sum() == pytest.approx(1.0, abs=1e-12)
+    assert len(res.rois) == 2
+    for kept, want in zip(res.rois, (rebuilt[0], rebuilt[-1])):
+        np.testing.assert_array_equal(kept.cells, want.cells)
+        np.testing.assert_array_equal(kept.weights, want.weights)
 
 
 def test_progress_fields_by_hand():

@@ -626,7 +626,7 @@ class CocoCoverageEnv(ParallelEnv):
         now = pd.DataFrame(rows, columns=res.trajectory.columns)
         traj = now if res.trajectory.empty else pd.concat([res.trajectory, now],
                                                           ignore_index=True)
-        return dataclasses.replace(res, trajectory=traj, rois=[*res.rois, self._obs.roi],
+        return dataclasses.replace(res, trajectory=traj, rois=[*res.rois[:1], self._obs.roi],
                                    final_links=sim.links.toarray())
 
 

@@ -11,13 +11,13 @@ content-keyed caches arrive empty and are refilled with the same floats):
 :class:`Checkpointer` writes one every ``every_s`` seconds of wall time (after the stage that
 passes the mark), atomically (a temporary sibling, then a rename), so a run killed at any
 moment leaves the last whole checkpoint. A checkpoint grows with the stages done (a run keeps
-every stage's ROI, trajectory and links: at n = 4000 in the ``city`` preset about 3.8 MB a
-stage), so the period also stretches to ten times the last write's duration: writing never
-takes more than about a tenth of the run. :func:`load_checkpoint` returns it only if it was
-made for the same scenario by the same package version; otherwise it says why, and the run
-starts over. The network backend must pickle (the embedded ``analytic`` one does; NS-3's
-simulator lives in C++ and does not): a run on a backend that cannot is not checkpointed, and
-says so once.
+every stage's trajectory, links and beliefs used: at n = 4000 in the ``city`` preset about 0.5
+MB (Lloyd) to 1.6 MB (CoCo) a stage), so the period also stretches to ten times the last
+write's duration: writing never takes more than about a tenth of the run.
+:func:`load_checkpoint` returns it only if it was made for the same scenario by the same
+package version; otherwise it says why, and the run starts over. The network backend must
+pickle (the embedded ``analytic`` one does; NS-3's simulator lives in C++ and does not): a run
+on a backend that cannot is not checkpointed, and says so once.
 
 A checkpoint is a pickle: load only checkpoints your own runs wrote (they live in the output
 folder next to the run's folder, ``.<run>.checkpoint``).

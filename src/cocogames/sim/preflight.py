@@ -4,7 +4,8 @@
 safe for any configuration, including the ones it exists to stop (``n_uavs = 1e9``, a 1 cm
 ROI grid, a 0.001 m/s² action grid, ``dt = 1e-7``). It models the terms that grow:
 
-- the history kept in memory: one trajectory row per agent per stage and every stage's ROI;
+- the history kept in memory: one trajectory row per agent per stage (and the first and last
+  stages' ROIs);
 - the per-stage arrays: the network's sparse tables (``n c`` entries, ``c`` the link
   candidates of a UAV: the start grid's UAVs within the 5-sigma link cutoff), each UAV's
   ``[A, 3]`` predictions,
@@ -264,7 +265,7 @@ def estimate(sc: Scenario) -> Estimate:
         detail = f"the stage overhead; duration {sc.duration:g} s, stage {sc.stage_period:g} s"
 
     # --- peak memory
-    history = _ROW_BYTES * (n + m) * stages + 24.0 * R * stages + 300.0 * stages
+    history = _ROW_BYTES * (n + m) * stages + 2 * 24.0 * R + 300.0 * stages
     network = _B_NET * n * cand
     tables = 72.0 * n * A
     pairs = 8.0 * (n * max(P - 1.0, 0.0) / 2.0) * A * A if game else 0.0
@@ -282,10 +283,8 @@ def estimate(sc: Scenario) -> Estimate:
     if biggest == "history":
         memory_key = _blame(sc, [duration_factor, stage_factor,
                                  ("swarm.n_uavs", n, d.swarm.n_uavs),
-                                 ("ues.n_ues", m, d.ues.n_ues), *roi_factors])
-        mdetail = (f"{stages} stages of a ROI of {R:.3g} cells kept"
-                   if memory_key in ("roi.cell_size", "ues.spread")
-                   else f"{stages} stages of {n + m:.0f} agents kept")
+                                 ("ues.n_ues", m, d.ues.n_ues)])
+        mdetail = f"{stages} stages of {n + m:.0f} agents kept"
     elif biggest == "network":
         memory_key, mdetail = ("swarm.n_uavs",
                                f"{n:.0f} UAVs x {cand:.0f} link candidates in the network")

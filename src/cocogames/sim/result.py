@@ -82,7 +82,7 @@ class SimulationResult:
     metrics : pandas.DataFrame, one row per stage, columns :data:`cocogames.sim.metrics.METRIC_COLUMNS`
     trajectory : pandas.DataFrame, one row per agent per stage: ``t, kind, id, x, y, z, vx, vy``
     final_links : ``[n, n]`` bool, the last stage's instantaneous one-hop links
-    rois : list of Roi, one per stage
+    rois : list of Roi: the first stage's and the last one's (one if the run has one stage)
     wall_time_s : float
     links : pandas.DataFrame or None, the routing view's one-hop links of every stage:
         ``t, i, j`` with ``i < j`` (``links.parquet``; what the connectivity metrics use)
