@@ -183,6 +183,76 @@ against = {game.hop_limit = 3}
     assert sw.tables[0].against == (("game.hop_limit", 3),)
 
 
+PRODUCT = """
+[sweep]
+seeds = [3, 5]
+[base]
+duration = 2
+[product]
+controller = ["coco", "disk"]
+game.hop_limit = [1, 3]
+"""
+
+
+def test_only_keeps_the_variants_with_the_values_given(tmp_path):
+    """Oracle: hand-picked subsets of the 2 x 2 product: by full or short key, a list of
+    values, two keys together; the variants kept are the whole sweep's (same folder names
+    and scenarios), and the command line names them. No run is made."""
+    sw = load_sweep(_write(tmp_path, PRODUCT))
+    one = sw.restricted(["controller=disk", "hop_limit=3"])
+    assert [v.name for v in one.variants] == ["controller=disk,hop_limit=3"]
+    assert one.variants[0] == sw.variant("controller=disk,hop_limit=3")
+    assert len(one.runs()) == 2
+    both = sw.restricted({"game.hop_limit": [1, 3]})
+    assert both.variants == sw.variants
+    coco = sw.restricted(["controller=coco"])
+    assert [v.name for v in coco.variants] == ["controller=coco,hop_limit=1",
+                                               "controller=coco,hop_limit=3"]
+    from cocogames.experiments import command_line
+    assert command_line(one).endswith("--only controller=disk --only game.hop_limit=3")
+
+
+@pytest.mark.parametrize("only, needle", [
+    (["hops=3"], "'hops' is not a variant key of S; its variant keys are controller, "
+                 "game.hop_limit"),
+    (["game.hop_limit=2"], "no variant of S has game.hop_limit = 2; its values are 1, 3"),
+    (["controller"], "'controller' is not KEY=VALUE"),
+    (["controller="], "'controller=' is not KEY=VALUE"),
+])
+def test_only_with_a_bad_key_or_value_names_it(tmp_path, only, needle):
+    """Oracle: the message, one line, naming the key or value and what there is instead."""
+    sw = load_sweep(_write(tmp_path, PRODUCT))
+    with pytest.raises(ConfigError, match="^--only: ") as err:
+        sw.restricted(only)
+    assert needle in str(err.value) and "\n" not in str(err.value)
+
+
+def test_cli_only_runs_part_of_a_sweep_and_resume_adds_the_rest(tmp_path):
+    """Oracle: run counts and file times: --only variant=perfect makes the one perfect run
+    (tables.md names the command with --only); the whole sweep resumed in the same folder
+    reuses it untouched and makes the other. A bad --only is one line, exit status 1 (as a bad
+    sweep file)."""
+    from cocogames.apps.cli import main
+    path = _write(tmp_path, TINY)
+    out = tmp_path / "o"
+    args = ["sweep", str(path), "--seeds", "1", "--workers", "1", "--out", str(out), "-q"]
+    result = CliRunner().invoke(main, [*args, "--only", "variant=perfect"])
+    assert result.exit_code == 0, result.output
+    assert "1 runs done" in result.output
+    assert list(pd.read_csv(out / "summary.csv")["variant"]) == ["perfect"]
+    assert "--only variant=perfect" in (out / "tables.md").read_text()
+    kept = out / "runs" / "perfect" / "seed-0" / "summary.json"
+    mtime = kept.stat().st_mtime_ns
+    result = CliRunner().invoke(main, [*args, "--resume"])
+    assert result.exit_code == 0, result.output
+    assert "2 runs done (1 already complete)" in result.output
+    assert kept.stat().st_mtime_ns == mtime
+    assert sorted(pd.read_csv(out / "summary.csv")["variant"]) == ["default", "perfect"]
+    bad = CliRunner().invoke(main, [*args, "--resume", "--only", "variant=fast"])
+    assert bad.exit_code == 1 and "Traceback" not in bad.output
+    assert "no variant of S has variant = fast; its values are default, perfect" in bad.output
+
+
 def test_paired_differences_of_a_product_by_hand():
     """Oracle: a hand-made summary table: two seeds, hop limits 1 and 3 under two
     controllers; the difference k=1 minus k=3 is -1 and -3 (coco) and 0 and 0 (disk), so the

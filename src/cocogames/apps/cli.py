@@ -678,6 +678,10 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--seeds", default=None, metavar="N|LIST",
               help="Seeds instead of the file's: N (0..N-1) or a comma-separated list.")
+@click.option("--only", "only", multiple=True, metavar="KEY=VALUES",
+              help="Run only the variants with these values of a variant key (repeatable), "
+                   "e.g. --only swarm.n_uavs=4000 --only controller=coco,disk; the runs are "
+                   "the whole sweep's, so --resume can mix both in one folder.")
 @_batch_options("runs/<file name>-<timestamp>")
 @click.option("--checkpoint-every", "checkpoint_every", type=click.FloatRange(min=0),
               default=600.0, show_default=True, metavar="SECONDS",  # CHECKPOINT_EVERY_S
@@ -686,8 +690,8 @@ def reproduce(figures, trials, backend, workers, ray_address, out, resume, durat
 @click.option("--yes", "-y", is_flag=True,
               help="Run even if the preflight estimate says it will take over half an hour.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
-def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoint_every, yes,
-                  quiet):
+def sweep_command(sweep_file, seeds, only, workers, ray_address, out, resume, checkpoint_every,
+                  yes, quiet):
     """Run every variant of SWEEP.toml over its seeds and make the tables and figures it
     declares.
 
@@ -716,6 +720,8 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoi
 
     definition = load_sweep(sweep_file)  # a bad file is refused before anything starts
     planned = definition if seeds is None else definition.with_seeds(seeds, key="--seeds")
+    if only:
+        planned = planned.restricted(only)
     check_plugins(planned)
     if out is None:
         out = default_output_dir().with_name(f"{definition.name}-{default_output_dir().name}")
@@ -734,7 +740,7 @@ def sweep_command(sweep_file, seeds, workers, ray_address, out, resume, checkpoi
         lambda progress, on_plan, stop, stages: run_sweep(
             definition, out, seeds=seeds, workers=workers, ray=ray_address, resume=resume,
             progress=progress, on_plan=on_plan, stop=stop,
-            checkpoint_every_s=checkpoint_every, stages=stages))
+            checkpoint_every_s=checkpoint_every, stages=stages, only=only))
     resumed = f" ({counts['skipped']} already complete)" if counts["skipped"] else ""
     click.echo(f"{counts['done']} runs done{resumed}, {counts['failed']} failed, "
                f"in {result.wall_time_s:.0f} s")

@@ -172,7 +172,8 @@ class Sweep:
 
     ``variant_keys``: ``variant`` (when there are named variants) and the product's keys, in
     file order; ``source``: the file; ``text``: its contents (copied into the output);
-    ``labels``: the named variants' labels by name."""
+    ``labels``: the named variants' labels by name; ``only``: ``(key, (values...))`` pairs
+    that kept part of the file's variants (:meth:`restricted`; empty: all of them)."""
 
     name: str
     title: str
@@ -185,6 +186,7 @@ class Sweep:
     source: str | None = None
     text: str | None = None
     labels: dict = dataclasses.field(default_factory=dict, compare=False, hash=False)
+    only: tuple = ()
 
     def runs(self) -> list[SweepRun]:
         """Every run: each variant with each seed, variant by variant."""
@@ -197,6 +199,45 @@ class Sweep:
 
     def variant(self, name: str) -> Variant:
         return {v.name: v for v in self.variants}[name]
+
+    def restricted(self, only, key: str = "--only") -> Sweep:
+        """The same sweep with only the variants whose variant keys have the values given:
+        ``only`` is a mapping (or ``"KEY=V1,V2"`` strings) of variant key -> values, compared
+        as the variants' folder names show them (``4000``, ``coco``, ``0.5``). The variants'
+        folders, scenarios and so the runs are those of the whole sweep, so ``--resume`` in
+        one folder mixes restricted and whole sweeps safely. A key that is not a variant key,
+        or a value no variant has, is a one-line :class:`ConfigError` naming ``key``."""
+        wanted = dict(_only_pair(o, key) for o in only) if not isinstance(only, dict) else {
+            k: tuple(_show(v) for v in (vs if isinstance(vs, list | tuple) else [vs]))
+            for k, vs in only.items()}
+        shorts = {}
+        for k in self.variant_keys:
+            shorts.setdefault(k.rsplit(".", 1)[-1], []).append(k)
+        wanted = {(shorts[k][0] if k not in self.variant_keys and len(shorts.get(k, ())) == 1
+                   else k): values for k, values in wanted.items()}
+        variants = self.variants
+        for k, values in wanted.items():
+            if k not in self.variant_keys:
+                raise ConfigError(f"{key}: {k!r} is not a variant key of {self.name}; its "
+                                  f"variant keys are {', '.join(self.variant_keys) or 'none'}"
+                                  f"{suggest(k, self.variant_keys)}")
+            has = list(dict.fromkeys(_show(v.value(k)) for v in self.variants))
+            missing = [x for x in values if x not in has]
+            if missing:
+                raise ConfigError(f"{key}: no variant of {self.name} has {k} = {missing[0]}; "
+                                  f"its values are {', '.join(has)}")
+            variants = tuple(v for v in variants if _show(v.value(k)) in values)
+        return dataclasses.replace(self, variants=variants,
+                                   only=self.only + tuple(wanted.items()))
+
+
+def _only_pair(text: str, key: str) -> tuple[str, tuple]:
+    """``"swarm.n_uavs=1000,4000"`` -> ``("swarm.n_uavs", ("1000", "4000"))``."""
+    name, eq, values = str(text).partition("=")
+    if not eq or not name.strip() or not values.strip():
+        raise ConfigError(f"{key}: {text!r} is not KEY=VALUE (e.g. swarm.n_uavs=4000 or "
+                          "controller=coco,disk)")
+    return name.strip(), tuple(v.strip() for v in values.split(",") if v.strip())
 
 
 def parse_seeds(value, key: str = "sweep.seeds", where: str = "") -> tuple:

@@ -62,8 +62,11 @@ def check_plugins(sweep: Sweep) -> None:
 
 
 def command_line(sweep: Sweep, seeds_given: bool = False) -> str:
-    """``coco sweep FILE`` (with ``--seeds`` when the seeds are not the file's)."""
+    """``coco sweep FILE`` (with ``--seeds`` when the seeds are not the file's, and ``--only``
+    when part of its variants were run)."""
     cmd = f"coco sweep {sweep.source or sweep.name + '.toml'}"
+    for key, values in sweep.only:
+        cmd += f" --only {key}={','.join(values)}"
     if seeds_given:
         s = sweep.seeds
         cmd += (f" --seeds {len(s)}" if s == tuple(range(len(s)))
@@ -75,7 +78,8 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
           resume: bool = False, progress: Callable[[RunOutcome], None] | None = None,
           on_plan: Callable[[int], None] | None = None, stop=None,
           checkpoint_every_s: float = CHECKPOINT_EVERY_S,
-          stages: Callable[[str, int, int], None] | None = None) -> SweepResult:
+          stages: Callable[[str, int, int], None] | None = None,
+          only=None) -> SweepResult:
     """Run a sweep and write its folder.
 
     Parameters
@@ -87,6 +91,9 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
         ``resume``, which reuses every run made for the same scenario with intact files; the
         folder is locked for the whole sweep.
     seeds : N, a list or ``"0,3,5"`` instead of the file's seeds
+    only : run only part of the variants: variant key -> values, or ``"KEY=V1,V2"`` strings
+        (:meth:`~cocogames.experiments.Sweep.restricted`); the tables and figures are made of
+        those runs
     workers, ray, progress, stop, stages : those of
         :func:`~cocogames.experiments.execute.execute`
         (local processes, or Ray: True for a local instance, an address for a cluster; a
@@ -105,6 +112,8 @@ def sweep(definition, out, *, seeds=None, workers: int | None = None, ray=None,
     given = seeds is not None
     if given:
         sw = sw.with_seeds(seeds)
+    if only:
+        sw = sw.restricted(only)
     check_plugins(sw)
     with output_lock(out, command="coco sweep"):
         return _sweep(sw, out, given, workers, ray, resume, progress, on_plan, stop,
