@@ -153,11 +153,7 @@ def test_an_existing_folder_needs_resume(tiny):
         sweep(path, res.root)
 
 
-def test_a_product_makes_every_combination_and_pairs_on_a_key(tmp_path):
-    """Oracle: a hand count: 2 controllers x 2 hop limits = 4 variants, named by their values,
-    each scenario carrying its values; a reference given as a product key pairs every other
-    value with it (the reference rows say so). No run is made (parsing only)."""
-    text = """
+PRODUCT = """
 [sweep]
 seeds = [3, 5]
 [base]
@@ -165,6 +161,14 @@ duration = 2
 [product]
 controller = ["coco", "disk"]
 game.hop_limit = [1, 3]
+"""
+
+
+def test_a_product_makes_every_combination_and_pairs_on_a_key(tmp_path):
+    """Oracle: a hand count: 2 controllers x 2 hop limits = 4 variants, named by their values,
+    each scenario carrying its values; a reference given as a product key pairs every other
+    value with it (the reference rows say so). No run is made (parsing only)."""
+    text = PRODUCT + """
 [[tables]]
 name = "t"
 by = ["game.hop_limit"]
@@ -181,17 +185,6 @@ against = {game.hop_limit = 3}
         ("coco", 1), ("coco", 3), ("disk", 1), ("disk", 3)]
     assert sw.seeds == (3, 5) and len(sw.runs()) == 8
     assert sw.tables[0].against == (("game.hop_limit", 3),)
-
-
-PRODUCT = """
-[sweep]
-seeds = [3, 5]
-[base]
-duration = 2
-[product]
-controller = ["coco", "disk"]
-game.hop_limit = [1, 3]
-"""
 
 
 def test_only_keeps_the_variants_with_the_values_given(tmp_path):
