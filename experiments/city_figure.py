@@ -3,9 +3,14 @@ experiments/city.toml`` folder: the average UE RSS against time, one panel per s
 line per controller (seed 0, or the mean over the seeds run), written to OUT/city.png, and on
 standard output a table of the summary fields of every run that finished (time to 90 % of the gain, UAVs at rest, stage times), and a second one of who moved (below):
 
-    python experiments/city_figure.py runs/city --out docs
+    python experiments/city_figure.py runs/city --out docs --keep docs/city_runs
 
-Several sweep folders may be given (their finished runs are pooled).
+Several sweep folders may be given (their finished runs are pooled). ``--keep DIR`` writes
+each run's record to ``DIR/<variant>_seed-<s>.json``: its ``summary.json``, its row of the
+second table (``movement``) and its RSS series (``series``: ``t``, ``avg_ue_rss_dbm``, one
+value a stage); such a folder can be given in place of a sweep folder, so that runs made on
+another day (or machine) join the table and the figure without their run folders. A kept run
+without a series (one kept before there were series) is in the tables but not in the figure.
 
 The second table, one row per run, says how many UAVs had an ROI cell within their coverage
 horizon at t = 0, the first stage at which any UAV has one and the first at which any UAV flies,
@@ -33,16 +38,36 @@ _FIELDS = (("initial_avg_ue_rss_dbm", "start RSS (dBm)", 1, 2),
 _ORDER = {"coco": 0, "disk": 1, "lloyd": 2}
 
 
-def finished_runs(root: Path) -> list[tuple[dict, pd.DataFrame, Path]]:
+def finished_runs(root: Path) -> list[tuple[dict, pd.DataFrame | None, Path | dict]]:
     """(summary, metrics, run folder) of every run under ``root/runs`` that wrote its
-    summary."""
+    summary; for a folder of kept records (``--keep``), (summary, its series or None, its
+    movement row)."""
     out = []
+    if not (root / "runs").is_dir():
+        for kept in sorted(root.glob("*.json")):
+            s = json.loads(kept.read_text())
+            series = s.pop("series", None)
+            out.append((s, None if series is None else pd.DataFrame(series),
+                        s.pop("movement", None)))
+        return out
     for summary in sorted((root / "runs").glob("*/seed-*/summary.json")):
         s = json.loads(summary.read_text())
         if s.get("partial"):
             continue
         out.append((s, pd.read_parquet(summary.parent / "metrics.parquet"), summary.parent))
     return out
+
+
+def keep(runs, folder: Path) -> None:
+    """Each run's record (summary, movement row, RSS series) as ``folder/<name>.json``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for s, metrics, where in runs:
+        record = dict(s)
+        record["movement"] = movement_row(where)
+        if metrics is not None:
+            record["series"] = {c: metrics[c].tolist() for c in ("t", "avg_ue_rss_dbm")}
+        name = f"n_uavs-{s['n_uavs']}_controller-{s['controller']}_seed-{s['seed']}.json"
+        (folder / name).write_text(json.dumps(record, indent=None) + "\n")
 
 
 def _stages(folder: Path):
@@ -86,6 +111,19 @@ def movement(folder: Path) -> dict:
     return out
 
 
+def movement_row(where) -> dict | None:
+    """The second table's numbers of one run: from its folder (:func:`movement`), or as kept."""
+    if not isinstance(where, Path):
+        return where
+    m = movement(where)
+    near, moved = m["in_reach"], m["displacement"] > 100.0
+    return {"in_reach": int(near.sum()), "first_reach_t": m["first_reach_t"],
+            "first_move_t": m["first_move_t"], "moved": int(moved.sum()),
+            "moved_in_reach": int((moved & near).sum()),
+            "moved_others": int((moved & ~near).sum()), "others": int((~near).sum()),
+            "median_displacement_m": float(np.median(m["displacement"]))}
+
+
 def movement_table(runs) -> str:
     """One row per run: who had the city within reach at the start, who moved, and when."""
     lines = ["| n | controller | seed | ROI cell in reach at t = 0 | first t with an ROI cell in "
@@ -94,14 +132,14 @@ def movement_table(runs) -> str:
              "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for s, _, folder in sorted(runs, key=lambda r: (r[0]["n_uavs"],
                                                      _ORDER.get(r[0]["controller"], 3), r[0]["seed"])):
-        m = movement(folder)
-        near, d = m["in_reach"], m["displacement"]
-        moved = d > 100.0
+        m = movement_row(folder)
+        if m is None:  # kept before the records had it
+            continue
         when = ["—" if m[k] is None else f"{m[k]:g}" for k in ("first_reach_t", "first_move_t")]
-        lines.append(f"| {s['n_uavs']} | {s['controller']} | {s['seed']} | {near.sum()} | "
-                     f"{when[0]} | {when[1]} | {moved.sum()} | {(moved & near).sum()} of "
-                     f"{near.sum()} | {(moved & ~near).sum()} of {(~near).sum()} | "
-                     f"{np.median(d):.0f} |")
+        lines.append(f"| {s['n_uavs']} | {s['controller']} | {s['seed']} | {m['in_reach']} | "
+                     f"{when[0]} | {when[1]} | {m['moved']} | {m['moved_in_reach']} of "
+                     f"{m['in_reach']} | {m['moved_others']} of {m['others']} | "
+                     f"{m['median_displacement_m']:.0f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -129,7 +167,8 @@ def figure(runs, path: Path) -> None:
     fig, axes = plt.subplots(1, len(sizes), figsize=(4.2 * len(sizes), 3.4), squeeze=False)
     for ax, n in zip(axes[0], sizes):
         for ctrl in sorted({s["controller"] for s, *_ in runs}, key=_ORDER.get):
-            ms = [m for s, m, _ in runs if s["n_uavs"] == n and s["controller"] == ctrl]
+            ms = [m for s, m, _ in runs if s["n_uavs"] == n and s["controller"] == ctrl
+                  and m is not None]
             if not ms:
                 continue
             mean = pd.concat([m.set_index("t")["avg_ue_rss_dbm"] for m in ms], axis=1).mean(axis=1)
@@ -149,12 +188,20 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("roots", type=Path, nargs="+")
     ap.add_argument("--out", type=Path, default=Path("docs"))
+    ap.add_argument("--keep", type=Path, default=None,
+                    help="write each run's record (summary, movement row, RSS series) here")
     args = ap.parse_args(argv)
     runs = [run for root in args.roots for run in finished_runs(root)]
     if not runs:
         raise SystemExit(f"no finished runs under {', '.join(str(r) for r in args.roots)}")
     args.out.mkdir(parents=True, exist_ok=True)
-    figure(runs, args.out / "city.png")
+    if args.keep is not None:
+        keep(runs, args.keep)
+    unseen = sum(m is None for _, m, _ in runs)
+    if unseen:
+        print(f"{unseen} of {len(runs)} runs are not in the figure (kept without a series)")
+    if unseen < len(runs):
+        figure([r for r in runs if r[1] is not None], args.out / "city.png")
     print(table(runs))
     print(movement_table(runs))
 

@@ -234,3 +234,39 @@ def test_progress_fields_by_hand():
             for t in range(10) for i, v in enumerate([3.0 + 2.0 * (t % 2), 0.1, 0.4])]
     rows += [{"t": float(t), "kind": "ue", "id": 0, "vx": 9.0, "vy": 9.0} for t in range(10)]
     assert uavs_at_rest_fraction(pd.DataFrame(rows)) == pytest.approx(2 / 3)
+
+
+def test_city_figure_tables_from_kept_records_equal_those_from_the_run_folders(tmp_path, capsys):
+    """Oracle: two code paths over the same runs: experiments/city_figure.py's tables drawn from
+    a sweep folder (16 UAVs, 12 s, disk and Lloyd) and from the records it kept of it
+    (--keep) are the same text; each record's series is the run's metrics (t, average UE RSS)
+    and its summary the run's summary.json; both draw the figure."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    from cocogames.experiments import sweep
+    path = Path(__file__).parent.parent / "experiments" / "city_figure.py"
+    spec = importlib.util.spec_from_file_location("city_figure", path)
+    city_figure = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(city_figure)
+    (tmp_path / "s.toml").write_text('[sweep]\nseeds = 1\n[base]\npreset = "city"\n'
+                                     'duration = 12\nswarm.n_uavs = 16\ngame.threads = 1\n'
+                                     '[product]\ncontroller = ["disk", "lloyd"]\n')
+    root = sweep(tmp_path / "s.toml", tmp_path / "out", workers=1).root
+    city_figure.main([str(root), "--out", str(tmp_path / "a"), "--keep", str(tmp_path / "kept")])
+    from_folders = capsys.readouterr().out
+    city_figure.main([str(tmp_path / "kept"), "--out", str(tmp_path / "b")])
+    from_kept = capsys.readouterr().out
+    assert from_kept == from_folders and "| 16 | lloyd | 1 |" in from_kept
+    assert (tmp_path / "a" / "city.png").stat().st_size > 0
+    assert (tmp_path / "b" / "city.png").stat().st_size > 0
+    run = root / "runs" / "controller=lloyd" / "seed-0"
+    record = json.loads((tmp_path / "kept" / "n_uavs-16_controller-lloyd_seed-0.json").read_text())
+    metrics = pd.read_parquet(run / "metrics.parquet")
+    assert record["series"]["t"] == metrics["t"].tolist()
+    assert record["series"]["avg_ue_rss_dbm"] == metrics["avg_ue_rss_dbm"].tolist()
+    summary = json.loads((run / "summary.json").read_text())
+    assert {k: record[k] for k in summary} == summary
