@@ -482,7 +482,7 @@ def test_lending_pair_tables_changes_no_decision(threads):
     """Oracle: the same run with every table copied out of the cache (two code paths in one
     process). CoCo with network information in the city preset, where each UAV's game reads
     the tables in place (on two threads, two games hold leases at once): the trajectory and
-    every metric but wall times are equal."""
+    every metric but wall times are equal, to the last bit."""
     from cocogames.config import Scenario, SwarmParams
     from cocogames.game.fast import PairCache
     from cocogames.sim import simulate
@@ -507,8 +507,52 @@ def test_lending_pair_tables_changes_no_decision(threads):
     timed = [c for c in lent.metrics.columns if c.endswith("_time_s")]
     import pandas as pd
     pd.testing.assert_frame_equal(lent.metrics.drop(columns=timed),
-                                  copied.metrics.drop(columns=timed))
-    pd.testing.assert_frame_equal(lent.trajectory, copied.trajectory)
+                                  copied.metrics.drop(columns=timed), check_exact=True)
+    pd.testing.assert_frame_equal(lent.trajectory, copied.trajectory, check_exact=True)
+
+
+def test_the_order_in_which_games_fill_the_pair_cache_moves_no_float():
+    """Oracle: the same stages solved game by game in order (the one-thread executor) and in
+    other orders through one shared copy of the stage (as a Ray worker or a second thread
+    meets them, each filling the pair cache for the next): every game's result is equal to
+    the last bit, the residual included. With the tables read where the cache stored them
+    and the sum's order taken from the storage, a reversed order moved the residual by an
+    ulp (found by tests/test_ray_swarm.py under load)."""
+    import pickle
+
+    from cocogames.controllers.executor import ThreadExecutor
+    from cocogames.sim.simulator import Simulator
+
+    class InOrder(ThreadExecutor):
+        def __init__(self, order):
+            super().__init__(1)
+            self.order, self.solved = order, []
+
+        def map(self, solve, shared, items):
+            items = list(items)
+            copy = pickle.loads(pickle.dumps(shared))  # a worker's: an empty pair cache
+            got = {k: solve(copy, items[k]) for k in self.order(len(items))}
+            self.solved.append([got[k] for k in range(len(items))])
+            return self.solved[-1]
+
+        def __getstate__(self):
+            return {"threads": 1}
+
+    sc = scale_scenario(16, duration=2.0)
+    plain = simulate(sc).metrics["residual"].to_numpy()
+    runs = []
+    for order in (lambda n: range(n), lambda n: range(n)[::-1],
+                  lambda n: np.random.default_rng(3).permutation(n)):
+        sim = Simulator(sc)
+        sim.controller.executor = executor = InOrder(order)
+        res = sim.run()
+        runs.append((res.metrics["residual"].to_numpy(), executor.solved))
+    np.testing.assert_array_equal(runs[0][0], plain)
+    for residual, solved in runs[1:]:
+        np.testing.assert_array_equal(residual, plain)
+        for stage, want in zip(solved, runs[0][1], strict=True):
+            for (_, _, r), (_, _, w) in zip(stage, want, strict=True):
+                np.testing.assert_array_equal(r.marginals, w.marginals)
 
 
 # --- altitude decisions (issue 27): candidates at several altitudes -------------------------

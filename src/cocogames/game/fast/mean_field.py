@@ -85,12 +85,24 @@ def _payoffs(p, q, pay, nb, pairs, con, cdf, part, F, with_pairs, out):
         for t in range(nb.ptr[p], nb.ptr[p + 1]):
             j = nb.idx[t]
             T = pairs.tables[pairs.pid[t]]
-            if pairs.transposed[t]:  # the stored table is psi(e_j(b), e_p(a)): read it transposed
+            # psi(a, b) is T[a, b], or T[b, a] where the stored table is psi(e_j(b), e_p(a));
+            # the order of the sum is the edge's own (Pairs.outer_b), wherever T is stored
+            if pairs.outer_b[t]:
                 for b in range(A):
                     qb = q[j, b]
                     if qb != 0.0:
-                        for a in range(A):
-                            pw[a] += T[b, a] * qb
+                        if pairs.transposed[t]:
+                            for a in range(A):
+                                pw[a] += T[b, a] * qb
+                        else:
+                            for a in range(A):
+                                pw[a] += T[a, b] * qb
+            elif pairs.transposed[t]:
+                for a in range(A):
+                    acc = 0.0
+                    for b in range(A):
+                        acc += T[b, a] * q[j, b]
+                    pw[a] += acc
             else:
                 for a in range(A):
                     acc = 0.0

@@ -111,13 +111,13 @@ def solve_local(stage: FastStage, game: LocalGame) -> SolverResult:
         gq = members[nb.idx]
         pid = stage.pair_id[gp, gq].astype(np.int64)
         if (pid >= 0).all():
-            flip = gp > gq  # the table is (min, max)'s, unless the stage stores it flipped
-            if stage.pair_flip is not None:
-                flip ^= stage.pair_flip[gp, gq]
-            pairs = Pairs(stage.pairs, pid, flip)
+            outer = gp > gq  # the table is (min, max)'s, unless the stage stores it flipped
+            flip = outer ^ stage.pair_flip[gp, gq] if stage.pair_flip is not None else outer
+            pairs = Pairs(stage.pairs, pid, flip, outer)
     if pairs is None:
+        none = np.zeros(E, dtype=bool)
         pairs = Pairs(_to_rss(_pair_tables(cand, nb), ch), np.arange(E, dtype=np.int64),
-                      np.zeros(E, dtype=bool))
+                      none, none)
     scale = pair_scale(np.diff(nb.ptr), params.pairwise_norm or "sum")
     pay = Payoff(lin, tables.effort, float(params.alpha_a), float(params.alpha_b), expected,
                  np.ones(len(members)) if scale is None else scale)

@@ -96,6 +96,13 @@ class Pairs(NamedTuple):
     tables: np.ndarray  #: ``[K, A, A]`` dBm, one per UAV pair (u, v): psi(e_u(a), e_v(b))
     pid: np.ndarray  #: ``[E]`` int64, the table of edge t = (p, j)
     transposed: np.ndarray  #: ``[E]`` bool, that table is (j, p)'s: read it as ``[b, a]``
+    #: ``[E]`` bool, the order of edge t's sum over b: outermost (``pw[a] += psi(a, b) q_j(b)``
+    #: b by b) or, where False, innermost (``sum_b psi(a, b) q_j(b)`` per a, then added). The
+    #: two round differently, so the order is the game's own (its local indices: outermost
+    #: for p > j, as the stage's (min, max) tables always were read), never where a shared
+    #: cache happens to store the table: the floats then do not depend on the order in which
+    #: games fill the cache (threads, Ray workers)
+    outer_b: np.ndarray
 
 
 class Payoff(NamedTuple):
