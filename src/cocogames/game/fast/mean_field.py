@@ -82,27 +82,38 @@ def _payoffs(p, q, pay, nb, pairs, con, cdf, part, F, with_pairs, out):
         out[a] = pay.alpha_a * cov[a]
     if with_pairs:
         pw = np.zeros(A)
+        col = np.empty(A)  # scratch: one edge's sums, taken along T's rows
         for t in range(nb.ptr[p], nb.ptr[p + 1]):
             j = nb.idx[t]
             T = pairs.tables[pairs.pid[t]]
             # psi(a, b) is T[a, b], or T[b, a] where the stored table is psi(e_j(b), e_p(a));
             # the order of the sum is the edge's own (Pairs.outer_b), wherever T is stored
+            # (each pw[a] and col[a] takes its terms in the order of b whichever loop is
+            # outside, so the loops run along T's rows: the same floats, read in order)
             if pairs.outer_b[t]:
-                for b in range(A):
-                    qb = q[j, b]
-                    if qb != 0.0:
-                        if pairs.transposed[t]:
+                if pairs.transposed[t]:
+                    for b in range(A):
+                        qb = q[j, b]
+                        if qb != 0.0:
                             for a in range(A):
                                 pw[a] += T[b, a] * qb
-                        else:
-                            for a in range(A):
-                                pw[a] += T[a, b] * qb
+                else:
+                    for a in range(A):
+                        x = pw[a]
+                        for b in range(A):
+                            qb = q[j, b]
+                            if qb != 0.0:
+                                x += T[a, b] * qb
+                        pw[a] = x
             elif pairs.transposed[t]:
                 for a in range(A):
-                    acc = 0.0
-                    for b in range(A):
-                        acc += T[b, a] * q[j, b]
-                    pw[a] += acc
+                    col[a] = 0.0
+                for b in range(A):
+                    qb = q[j, b]
+                    for a in range(A):
+                        col[a] += T[b, a] * qb
+                for a in range(A):
+                    pw[a] += col[a]
             else:
                 for a in range(A):
                     acc = 0.0
