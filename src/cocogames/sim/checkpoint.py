@@ -11,8 +11,8 @@ content-keyed caches arrive empty and are refilled with the same floats):
 :class:`Checkpointer` writes one every ``every_s`` seconds of wall time (after the stage that
 passes the mark), atomically (a temporary sibling, then a rename), so a run killed at any
 moment leaves the last whole checkpoint. A checkpoint grows with the stages done (a run keeps
-every stage's trajectory, links and beliefs used: at n = 4000 in the ``city`` preset about 0.5
-MB (Lloyd) to 1.6 MB (CoCo) a stage), so the period also stretches to ten times the last
+every stage's trajectory, links and beliefs used: at n = 4000 in the ``city`` preset Lloyd's
+was 140 MB at stage 152, CoCo's 156 MB at stage 42), so the period also stretches to ten times the last
 write's duration: writing never takes more than about a tenth of the run.
 :func:`load_checkpoint` returns it only if it was made for the same scenario by the same
 package version; otherwise it says why, and the run starts over. The network backend must
