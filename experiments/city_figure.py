@@ -59,11 +59,12 @@ def finished_runs(root: Path) -> list[tuple[dict, pd.DataFrame | None, Path | di
 
 
 def keep(runs, folder: Path) -> None:
-    """Each run's record (summary, movement row, RSS series) as ``folder/<name>.json``."""
+    """Each run's record (summary, movement row, RSS series) as ``folder/<name>.json``, from
+    ``(summary, metrics or None, movement row or None)``."""
     folder.mkdir(parents=True, exist_ok=True)
-    for s, metrics, where in runs:
+    for s, metrics, movement in runs:
         record = dict(s)
-        record["movement"] = movement_row(where)
+        record["movement"] = movement
         if metrics is not None:
             record["series"] = {c: metrics[c].tolist() for c in ("t", "avg_ue_rss_dbm")}
         name = f"n_uavs-{s['n_uavs']}_controller-{s['controller']}_seed-{s['seed']}.json"
@@ -125,14 +126,14 @@ def movement_row(where) -> dict | None:
 
 
 def movement_table(runs) -> str:
-    """One row per run: who had the city within reach at the start, who moved, and when."""
+    """One row per run: who had the city within reach at the start, who moved, and when
+    (``runs``: ``(summary, metrics, movement row or None)``)."""
     lines = ["| n | controller | seed | ROI cell in reach at t = 0 | first t with an ROI cell in "
              "reach (s) | first t a UAV flies > 0.5 m/s (s) | moved > 100 m | moved, of those in "
              "reach at t = 0 | moved, of the others | median displacement (m) |",
              "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for s, _, folder in sorted(runs, key=lambda r: (r[0]["n_uavs"],
-                                                     _ORDER.get(r[0]["controller"], 3), r[0]["seed"])):
-        m = movement_row(folder)
+    for s, _, m in sorted(runs, key=lambda r: (r[0]["n_uavs"],
+                                                _ORDER.get(r[0]["controller"], 3), r[0]["seed"])):
         if m is None:  # kept before the records had it
             continue
         when = ["—" if m[k] is None else f"{m[k]:g}" for k in ("first_reach_t", "first_move_t")]
@@ -195,6 +196,8 @@ def main(argv=None) -> None:
     if not runs:
         raise SystemExit(f"no finished runs under {', '.join(str(r) for r in args.roots)}")
     args.out.mkdir(parents=True, exist_ok=True)
+    # each run folder's movement row once (it rebuilds ROIs stage by stage): for both outputs
+    runs = [(s, m, movement_row(where)) for s, m, where in runs]
     if args.keep is not None:
         keep(runs, args.keep)
     unseen = sum(m is None for _, m, _ in runs)

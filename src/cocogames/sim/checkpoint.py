@@ -12,8 +12,8 @@ content-keyed caches arrive empty and are refilled with the same floats):
 passes the mark), atomically (a temporary sibling, then a rename), so a run killed at any
 moment leaves the last whole checkpoint. A checkpoint grows with the stages done (a run keeps
 every stage's trajectory, links and beliefs used: at n = 4000 in the ``city`` preset Lloyd's
-was 140 MB at stage 152, CoCo's 156 MB at stage 42), so the period also stretches to ten times the last
-write's duration: writing never takes more than about a tenth of the run.
+was 140 MB at stage 152, CoCo's 156 MB at stage 42), so the period also stretches to ten
+times the last write's duration: writing never takes more than about a tenth of the run.
 :func:`load_checkpoint` returns it only if it was made for the same scenario by the same
 package version; otherwise it says why, and the run starts over. The network backend must
 pickle (the embedded ``analytic`` one does; NS-3's simulator lives in C++ and does not): a run

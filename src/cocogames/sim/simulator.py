@@ -135,7 +135,7 @@ class Simulator:
         self.traj = _Trajectory(scenario.swarm.n_uavs, scenario.ues.n_ues, scenario.n_stages)
         #: the first stage's ROI and the last one's (the others are a deterministic function
         #: of the recorded UE positions, ``roi_of``, as :func:`~cocogames.sim.result.read_run`
-        #: rebuilds them; a city run of 4000 UAVs kept 2.4 MB a stage in them)
+        #: rebuilds them; a city run of 4000 UAVs kept 2.3 MB a stage in them)
         self.rois: list[Roi] = []
         #: the last stage's instantaneous one-hop links (sparse)
         self.links = LinkGraph(scenario.swarm.n_uavs)
@@ -231,10 +231,7 @@ class Simulator:
         row = self._metrics_row(obs, net, decision, stage_time)
         t4 = time.perf_counter()
         self.rows.append(row)
-        if self.rois:
-            self.rois[1:] = [roi]
-        else:
-            self.rois.append(roi)
+        self.rois = [*self.rois[:1], roi]  # the first stage's, and this one
         self.routing_links.append(M.one_hop_pairs(net.hop_counts))
         self.traj.record(self.t, self.uav_pos, self.uav_vel, self.ues.pos, self.ue_vel)
         t5 = time.perf_counter()

@@ -197,6 +197,11 @@ class PairCache:
         self._store[s] = table
         return s
 
+    def _insert_pair(self, a: int, b: int, table: np.ndarray) -> int:
+        """Under the lock: :meth:`_insert` the table of the rows numbered ``a``, ``b``
+        (``psi(e_a, e_b)``), kept as (min, max)'s: transposed where ``a > b``; its slot."""
+        return self._insert((b, a), table.T) if a > b else self._insert((a, b), table)
+
     @staticmethod
     def _compute(evalp, pu, pv, missing, ch) -> np.ndarray:
         m = np.asarray(missing, dtype=np.int64)
@@ -221,9 +226,7 @@ class PairCache:
             with self._lock:
                 if self._store is not None and self._store.shape[1] == A:
                     for k in missing:
-                        a, b = ids[pu[k]], ids[pv[k]]
-                        self._insert((b, a) if a > b else (a, b),
-                                     out[k].T if a > b else out[k])
+                        self._insert_pair(ids[pu[k]], ids[pv[k]], out[k])
         return out
 
     def lend(self, evalp: np.ndarray, pu: np.ndarray, pv: np.ndarray,
@@ -247,9 +250,7 @@ class PairCache:
                 if generation != self._generation:  # another thread reset the store
                     return None
                 for j, k in enumerate(missing):
-                    a, b = ids[pu[k]], ids[pv[k]]
-                    s = self._insert((b, a) if a > b else (a, b),
-                                     fresh[j].T if a > b else fresh[j])
+                    s = self._insert_pair(ids[pu[k]], ids[pv[k]], fresh[j])
                     slots[k] = s
                     self._pins[s] += 1
         lease = PairLease(store, slots, flip)
