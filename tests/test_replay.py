@@ -9,7 +9,7 @@ import pytest
 
 from cocogames import Scenario, simulate
 from cocogames.io.manifest import read_manifest
-from cocogames.sim.metrics import BELIEF_COLUMNS
+from cocogames.sim.metrics import BELIEF_COLUMNS, beliefs_frame
 
 
 @pytest.fixture(scope="module")
@@ -492,3 +492,42 @@ def test_the_rerun_web_viewer_draws_the_recording(default_run_dir, gl_browser, t
                 time.sleep(0.5)  # the group's other members
             except subprocess.TimeoutExpired:
                 continue
+
+
+def test_beliefs_frame_holds_the_stages_once_and_repeats_itself():
+    """Oracle: pandas' own concatenation of one frame per stage, with the documented dtypes.
+    beliefs_frame gives the same rows, leaves views of its columns in place of the stages'
+    arrays (so a run's rows are held once, not three times, at the end: docs/city.md), and a
+    second call on the same list gives the same frame."""
+    rng = np.random.default_rng(4)
+    per_stage, want = [], []
+    for t, size in zip((0.0, 1.0, 2.0), (5, 0, 3), strict=True):
+        stage = (rng.integers(0, 9, size).astype(np.int64), rng.integers(0, 9, size),
+                 np.where(rng.random(size) < 0.3, np.nan, rng.random(size)),
+                 rng.random(size) < 0.5, rng.integers(1, 4, size).astype(float))
+        per_stage.append(stage)
+        want.append(pd.DataFrame({"t": np.full(size, t), "i": stage[0].astype(np.int32),
+                                  "j": stage[1].astype(np.int32), "age_s": stage[2],
+                                  "heard": stage[3], "hops": stage[4].astype(np.float32)}))
+    want = pd.concat(want, ignore_index=True)
+    first = beliefs_frame([0.0, 1.0, 2.0], per_stage)
+    pd.testing.assert_frame_equal(first, want, check_exact=True)
+    assert tuple(first.columns) == BELIEF_COLUMNS
+    assert np.shares_memory(per_stage[0][2], first["age_s"].to_numpy())
+    assert [len(s[0]) for s in per_stage] == [5, 0, 3]
+    pd.testing.assert_frame_equal(beliefs_frame([0.0, 1.0, 2.0], per_stage), want,
+                                  check_exact=True)
+    empty = beliefs_frame([], [])
+    assert len(empty) == 0 and tuple(empty.columns) == BELIEF_COLUMNS
+
+
+def test_a_run_gives_the_same_beliefs_frame_twice():
+    """Oracle: the first call. Simulator.result() after its stages' rows were stacked into
+    the first frame gives an equal one (the views it left in place hold the same values)."""
+    from cocogames.sim.simulator import Simulator
+
+    sim = Simulator(Scenario(duration=3.0))
+    sim.run()
+    first = sim.result().beliefs.copy()
+    pd.testing.assert_frame_equal(sim.result().beliefs, first, check_exact=True)
+    assert len(first) > 0

@@ -323,20 +323,31 @@ def links_frame(t, pairs_per_stage) -> pd.DataFrame:
 BELIEF_COLUMNS = ("t", "i", "j", "age_s", "heard", "hops")
 
 
-def beliefs_frame(t, per_stage) -> pd.DataFrame:
+def beliefs_frame(t, per_stage: list) -> pd.DataFrame:
     """``beliefs.parquet``: one row ``(t, i, j, age_s, heard, hops)`` per UAV i and member j of
     its neighbourhood N_i per stage, from per-stage tuples of ``[P]`` arrays ``(i, j, age_s,
     heard, hops)``; ``t`` float64 s, ``i, j`` int32, ``age_s`` float64 s (NaN: no belief),
-    ``heard`` bool, ``hops`` float32 (``inf``: no route in the routing view's hop limit)."""
+    ``heard`` bool, ``hops`` float32 (``inf``: no route in the routing view's hop limit).
+
+    The columns are filled stage by stage, and each stage's tuple in ``per_stage`` (a list) is
+    replaced by views of them as it is copied, so the rows are held once: the frame shares its
+    memory with the list, and calling again gives the same frame. A run keeps a row per pair
+    and stage (n = 4000 in the city: about 110 000 pairs a stage over 1765 stages, 4 GB), and
+    stacking the stages into new arrays beside the old ones, then copying them into the frame,
+    held the rows three times at the end of the run (docs/city.md)."""
     t = np.asarray(t, dtype=float)
-    counts = [len(p[0]) for p in per_stage]
-    cols = list(zip(*per_stage, strict=True)) if per_stage else [[]] * 5
+    counts = np.array([len(p[0]) for p in per_stage], dtype=np.int64)
+    ends = np.cumsum(counts)
     dtypes = (np.int32, np.int32, np.float64, np.bool_, np.float32)
-    arrays = [np.concatenate(c).astype(d) if sum(counts) else np.zeros(0, d)
-              for c, d in zip(cols, dtypes, strict=True)]
-    return pd.DataFrame({"t": np.repeat(t[:len(counts)], counts), "i": arrays[0],
-                         "j": arrays[1], "age_s": arrays[2], "heard": arrays[3],
-                         "hops": arrays[4]}, columns=list(BELIEF_COLUMNS))
+    cols = [np.empty(int(ends[-1]) if len(ends) else 0, d) for d in dtypes]
+    for k, stage in enumerate(per_stage):
+        rows = slice(int(ends[k] - counts[k]), int(ends[k]))
+        for col, values in zip(cols, stage, strict=True):
+            col[rows] = values
+        per_stage[k] = tuple(col[rows] for col in cols)
+    return pd.DataFrame({"t": np.repeat(t[:len(counts)], counts), "i": cols[0], "j": cols[1],
+                         "age_s": cols[2], "heard": cols[3], "hops": cols[4]},
+                        columns=list(BELIEF_COLUMNS), copy=False)
 
 
 # --- large swarms (issue 24): how far a swarm got and how much of it came to rest

@@ -4,8 +4,9 @@
 safe for any configuration, including the ones it exists to stop (``n_uavs = 1e9``, a 1 cm
 ROI grid, a 0.001 m/s² action grid, ``dt = 1e-7``). It models the terms that grow:
 
-- the history kept in memory: one trajectory row per agent per stage (and the first and last
-  stages' ROIs);
+- the history kept in memory: one trajectory row per agent per stage and one ``beliefs.parquet``
+  row per UAV i and member of ``N_i`` per stage, held in the run and once more in the result's
+  frames at its end (and the first and last stages' ROIs);
 - the per-stage arrays: the network's sparse tables (``n c`` entries, ``c`` the link
   candidates of a UAV: the start grid's UAVs within the 5-sigma link cutoff), each UAV's
   ``[A, 3]`` predictions,
@@ -14,7 +15,10 @@ ROI grid, a 0.001 m/s² action grid, ``dt = 1e-7``). It models the terms that gr
   data integrals (``m = basis_per_axis²``);
 - the time of a stage: the local games (``n`` games of ``P`` players over ``R`` cells and
   ``A`` actions: ``P R A`` own-field terms, ``P² R A`` contested terms and ``P² A²`` pairwise
-  terms per sweep), the network and the metrics, and ``stage_period / dt`` integration steps.
+  terms per sweep, and a fixed cost per game), Lloyd's Voronoi cells (from beliefs: a fixed
+  cost and a pass over the ROI's cells per UAV; with perfect information one ``[R, n]``
+  assignment, in time and memory), the network and the metrics, and ``stage_period / dt``
+  integration steps.
 
 ``P``, the players of one local game, is the number of UAVs of the start grid within ``k``
 expected link ranges (every UAV for a dense swarm), ``R`` the cells of the larger of the
@@ -46,7 +50,8 @@ _DEFAULT = Scenario()
 _C_OWN = 1.2e-8        # per player x cell x action (own fields, locality classification)
 _C_CONTESTED = 4e-10   # per player² x cell x action (contested cells)
 _C_PAIR = 6e-10        # per player² x action² x sweep (pairwise terms of the mean field)
-_C_GAME = 1e-4         # per local game (fixed overhead)
+_C_GAME = 1.5e-3       # per local game (fixed overhead: its members, tables and solver set-up;
+#                        the city's disk games of 6 UAVs at n = 1000: 2.6 ms each beside two jobs)
 _EXPECTED = (5.0, 10.0)  # "expected" coverage: coverage and mean-field work multipliers
 _C_NET = 5e-7          # per UAV x link candidate (draws, routes, messages, network metrics)
 _B_NET = 200.0         # bytes per UAV x link candidate (the network's sparse tables)
@@ -58,8 +63,19 @@ _SPOT_M = 10.0         # m, about the reach of one UAV's candidate positions
 _C_STEP_UAV = 8e-6     # per integration step of the double integrator
 _C_STEP_UE = (5e-6, 4e-6)  # per goal_walk step: fixed, and per UE with ORCA
 _C_ADAPT = 2e-7        # per substep x (UAV x cell + UAV x basis²) of the adaptive law
+_C_LLOYD = (5e-4, 5e-9)  # Lloyd from beliefs, per UAV: fixed (its view, its Voronoi edges) and
+#                          per ROI cell (its grid Voronoi cell); city n = 256, 1000, 4000 at
+#                          the depots: 1.7, 0.84, 1.4 ms a UAV beside other jobs, less once
+#                          spread (n = 256: a whole stage's median 131 ms, docs/city.md)
+_C_ASSIGN = 1.5e-7     # Lloyd with perfect information, per ROI cell x UAV (the nearest-UAV
+#                        assignment of every cell; city n = 1000: 3.8-5.0 s a stage)
+_B_ASSIGN = 24.0       # bytes per ROI cell x UAV of that assignment (its [R, n, 2] differences)
 
-_ROW_BYTES = 400       # one trajectory row held in memory (a tuple of 8 Python objects)
+_ROW_BYTES = (56, 72)   # one trajectory row: in the run's arrays (7 float64), and in the frame
+#                         the run's result builds at its end (9 columns, ``kind`` an object)
+_BELIEF_BYTES = (21, 29)  # one row of beliefs.parquet (a pair j in N_i and a stage): in the run
+#                           (i, j, age, heard, hops), and in the frame at its end (+ t)
+_VORONOI_NEIGHBOURS = 6.0  # N_i of Lloyd from beliefs: its Voronoi neighbours (about six)
 
 
 def format_bytes(n: float) -> str:
@@ -204,8 +220,8 @@ def estimate(sc: Scenario) -> Estimate:
     R_game = min(R, 2.0 * R / spots)
     # the cells within one UAV's coverage horizon ([game] horizon): what a local game is
     # cropped to and what the payoff metric reads per UAV when the ROI reaches beyond it
-    horizon = (coverage_horizon_m(sc.game, sc.channel, sc.swarm.altitude - sc.ues.height)
-               if game else math.inf)
+    # (the payoff metric reads it for every controller)
+    horizon = coverage_horizon_m(sc.game, sc.channel, sc.swarm.altitude - sc.ues.height)
     R_reach = min(R, math.pi * horizon ** 2 / sc.roi.cell_size ** 2)
     basis = float(sc.adaptive.basis_per_axis) ** 2 if adaptive else 0.0
     d_R, d_box = _roi_cells(d)
@@ -234,6 +250,10 @@ def estimate(sc: Scenario) -> Estimate:
                                              else 0.0))
     if adaptive:
         t_steps += steps * _C_ADAPT * (n * R + n * basis * basis / 10)
+    lloyd = sc.controller == "lloyd"
+    perfect = sc.information.mode == "perfect"
+    if lloyd:  # its cells: every UAV's own pass from beliefs, or one [R, n] assignment
+        t_game = n * _C_ASSIGN * R if perfect else n * (_C_LLOYD[0] + _C_LLOYD[1] * R)
     stage = t_game + t_net + t_metric + t_steps + _C_STAGE
     total = stages * stage
     parts = {"game": t_game, "network": t_net, "metric": t_metric, "steps": t_steps,
@@ -247,6 +267,10 @@ def estimate(sc: Scenario) -> Estimate:
                                duration_factor, stage_factor])
         detail = (f"{games:.0f} local games of about {P:.0f} UAVs over {R:.3g} cells and "
                   f"{A:.0f} actions")
+        if lloyd:
+            time_key = _blame(sc, [("swarm.n_uavs", n, d.swarm.n_uavs), *roi_factors,
+                                   duration_factor, stage_factor])
+            detail = f"{n:.0f} UAVs' Voronoi cells over {R:.3g} ROI cells"
     elif main == "network":
         time_key = _blame(sc, [("swarm.n_uavs", n * cand, d.swarm.n_uavs ** 2),
                                duration_factor, stage_factor])
@@ -265,7 +289,13 @@ def estimate(sc: Scenario) -> Estimate:
         detail = f"the stage overhead; duration {sc.duration:g} s, stage {sc.stage_period:g} s"
 
     # --- peak memory
-    history = _ROW_BYTES * (n + m) * stages + 2 * 24.0 * R + 300.0 * stages
+    # every stage's trajectory rows and beliefs.parquet rows (one per pair j in N_i), held in
+    # the run and, at its end, once more in the result's frames
+    members = (_VORONOI_NEIGHBOURS if lloyd and not perfect
+               else max(P if game else _players(sc), 1.0) - 1.0)
+    rows = stages * (n + m), stages * n * min(members, n - 1.0)
+    history = (sum(_ROW_BYTES) * rows[0] + sum(_BELIEF_BYTES) * rows[1] + 2 * 24.0 * R
+               + 300.0 * stages)
     network = _B_NET * n * cand
     tables = 72.0 * n * A
     pairs = 8.0 * (n * max(P - 1.0, 0.0) / 2.0) * A * A if game else 0.0
@@ -276,6 +306,8 @@ def estimate(sc: Scenario) -> Estimate:
     # horizon drops no cell, else one UAV's neighbourhood over the cells within reach at a time
     roi = 80.0 * box + (32.0 * n * R if R_reach >= R else 32.0 * min(n, P) * R_reach)
     adapt = 8.0 * (n * basis * basis + R * basis + 2 * n * basis) if adaptive else 0.0
+    if lloyd and perfect:
+        tables += _B_ASSIGN * R * n
     mem_parts = {"history": history, "network": network, "tables": tables + per_game,
                  "pairs": pairs, "roi": roi, "adaptive": adapt}
     biggest = max(mem_parts, key=mem_parts.get)
@@ -288,6 +320,9 @@ def estimate(sc: Scenario) -> Estimate:
     elif biggest == "network":
         memory_key, mdetail = ("swarm.n_uavs",
                                f"{n:.0f} UAVs x {cand:.0f} link candidates in the network")
+    elif biggest == "tables" and lloyd and perfect:
+        memory_key = _blame(sc, [("swarm.n_uavs", n, d.swarm.n_uavs), *roi_factors])
+        mdetail = f"the nearest of {n:.0f} UAVs to each of {R:.3g} ROI cells"
     elif biggest in ("tables", "pairs"):
         memory_key = _blame(sc, [("swarm.accel_step", A * A, d_A ** 2),
                                  ("swarm.n_uavs", n * P, d.swarm.n_uavs * d_P), *roi_factors])
