@@ -193,6 +193,40 @@ def test_preflight_estimates_the_city():
     assert times[1] > 10 * times[0]
 
 
+# stage times (s) measured in the city on the 2-core reference machine beside other jobs
+# (docs/city.md): n = 1000's medians over the whole run (the table) and n = 4000's first stages
+_MEASURED_STAGE_S = {(1000, "lloyd"): (0.93, 1.36), (1000, "disk"): (2.14, 2.24),
+                     (1000, "coco"): (6.82, 7.00), (4000, "lloyd"): (7.0, 9.0),
+                     (4000, "coco"): (15.0, 25.0)}
+
+
+@pytest.mark.parametrize("n,controller", sorted(_MEASURED_STAGE_S))
+def test_preflight_stage_time_is_within_its_factor_of_the_measured_one(n, controller):
+    """Oracle: the measured stage times above. The preflight's stage estimate for each
+    controller is within its stated factor of 3 of them (before Lloyd had its own terms it
+    said 41 s a stage at n = 4000, and 35 ms for disk's 208 ms at n = 64)."""
+    low, high = _MEASURED_STAGE_S[(n, controller)]
+    stage = estimate(_city(n, controller=controller)).stage_seconds
+    assert low / 3 <= stage <= 3 * high
+
+
+def test_preflight_holds_the_runs_rows_and_lloyds_assignment():
+    """Oracle: measured memory. CoCo at n = 4000 (1765 stages, about 110 000 pairs in N_i a
+    stage: the running run's checkpoint) holds 4000 + 4000 trajectory rows and 110 000 belief
+    rows a stage; building beliefs.parquet's frame at 1/8 of those rows (220 stages) peaked
+    1.08 GB above the run, so about 8.6 GB for them all, and the trajectory's 14 M rows take
+    56 B each in the run and 72 B in its frame: the estimate is within 3x of their sum. Lloyd
+    with perfect information holds its [R, n, 2] differences (hand value: 24 B a cell and a
+    UAV, 9.9 GB at n = 4000)."""
+    coco = estimate(_city(4000, controller="coco"))
+    measured = 8.6e9 + 1765 * 8000 * (56 + 72)
+    assert measured / 3 <= coco.memory_bytes <= 3 * measured
+    sc = _city(4000, controller="lloyd")
+    cells, _ = _roi_cells(sc)
+    perfect = estimate(sc.replace(information__mode="perfect"))
+    assert perfect.memory_bytes - estimate(sc).memory_bytes >= 0.9 * 24.0 * cells * 4000
+
+
 def test_a_small_city_run_moves_toward_the_hotspots():
     """Oracle: a statistical expectation on a short run (16 UAVs from 2 depots, 15 s): the
     swarm leaves the depots (mean speed > 1 m/s from t = 5 s) and the average UE RSS at the
