@@ -8,6 +8,7 @@ tests do not depend on the simulator. Every test names its oracle.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.stats import multivariate_normal
 
@@ -548,3 +549,20 @@ def test_example_run_simulates(example_module):
     pytest.importorskip("cocogames.sim.simulator")
     metrics = example_module.run(duration=2.0)
     assert "avg_ue_rss_dbm" in metrics.columns and len(metrics) >= 2
+
+
+def test_lloyd_from_beliefs_gives_the_copying_centroids_floats(monkeypatch):
+    """Oracle: the code path it replaced, in the same process. Lloyd from beliefs takes each
+    UAV's mass and centroid from one pass over its mask (masked_moments); with the cells copied
+    out and summed by numpy instead, 20 s of the city at n = 64 give the same trajectory and
+    metrics to the last bit."""
+    import cocogames.controllers.adaptive as adaptive
+
+    sc = Scenario(preset="city", controller="lloyd", duration=20.0).replace(swarm__n_uavs=64)
+    fast = simulate(sc)
+    monkeypatch.setattr(adaptive, "_masked_centroid", lambda cells, phi, mine, area:
+                        adaptive._centroid(cells[mine], phi[mine], area))
+    copied = simulate(sc)
+    pd.testing.assert_frame_equal(fast.trajectory, copied.trajectory, check_exact=True)
+    cols = [c for c in fast.metrics.columns if not c.endswith("_time_s")]
+    pd.testing.assert_frame_equal(fast.metrics[cols], copied.metrics[cols], check_exact=True)

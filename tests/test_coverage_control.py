@@ -310,3 +310,20 @@ def test_the_first_points_cell_is_voronoi_assigns_bit_for_bit():
         ties += int(((d2[:, 1:] == d2[:, :1]) & want[:, None]).any(axis=1).sum())
     assert ties > 0  # the lattice cases hold cells that point 0 wins on a tie
     assert cc.voronoi_cell_of_first(cells, cases[0]).all()
+
+
+def test_masked_moments_are_numpys_floats_bit_for_bit():
+    """Oracle: numpy itself. masked_moments gives exactly ``density[mask].sum()`` and
+    ``(cells[mask] * density[mask, None]).sum(axis=0)`` (numpy's pairwise sum and its running
+    sums per axis), over masks from empty to 60 000 cells (past numpy's 8-term and 128-term
+    blocks) and densities over 30 decades, so Lloyd's centroids from it are the same."""
+    rng = np.random.default_rng(11)
+    sizes = [0, 1, 7, 8, 9, 127, 128, 129, 255, 256, 1000, 8191, 8192, 8193, 60_000]
+    for trial in range(400):
+        R = sizes[trial] if trial < len(sizes) else int(rng.integers(1, 20_000))
+        cells = rng.normal(0.0, 1000.0, (R, 2)) * rng.choice([1e-3, 1.0, 1e3])
+        phi = rng.random(R) ** rng.choice([1, 8]) * 10.0 ** rng.integers(-30, 1)
+        mask = (np.ones(R, bool) if trial < len(sizes) else rng.random(R) < rng.random())
+        total, lx, ly = cc.masked_moments(cells, phi, mask)
+        want = (cells[mask] * phi[mask, None]).sum(axis=0)
+        assert (total, lx, ly) == (phi[mask].sum(), want[0], want[1]), (trial, R)

@@ -179,6 +179,17 @@ def _centroid(cells: np.ndarray, phi: np.ndarray, area: float) -> tuple[float, n
     return M, C
 
 
+def _masked_centroid(cells: np.ndarray, phi: np.ndarray, mask: np.ndarray,
+                     area: float) -> tuple[float, np.ndarray]:
+    """:func:`_centroid` of the cells where ``mask`` holds, to the same floats, without
+    copying them out (:func:`~cocogames.models.coverage_control.masked_moments`)."""
+    total, lx, ly = cc.masked_moments(cells, phi, mask)
+    M = float(total * area)
+    L = np.array([lx, ly]) * area
+    C = L / M if M > 0 else np.full(2, np.nan)
+    return M, C
+
+
 def _voronoi_neighbours(view, edges: np.ndarray) -> np.ndarray:
     """The global ids of the UAVs in ``view`` whose shared edge with i is positive."""
     return view.ids[np.flatnonzero(edges > 0)].astype(int)
@@ -235,7 +246,7 @@ class LloydController(Controller):
             view = obs.view(i)
             p = np.asarray(view.pos, dtype=float)[:, :2]
             mine = _own_cell(cells, p)
-            M[i], C[i] = _centroid(cells[mine], phi[mine], area)
+            M[i], C[i] = _masked_centroid(cells, phi, mine, area)
             used.append(_voronoi_neighbours(view, _edges_of_first(p, region)))
         self.centroids, self.masses = C, M
         pos = np.asarray(obs.uav_pos, dtype=float)[:, :2]

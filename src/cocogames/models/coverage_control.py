@@ -32,6 +32,7 @@ __all__ = [
     "gaussian_density",
     "voronoi_assign",
     "voronoi_cell_of_first",
+    "masked_moments",
     "cell_moments",
     "locational_cost",
     "GaussianBasis",
@@ -124,6 +125,42 @@ def _first_cell_kernel(cells, points):
                 out[r] = False
                 break
     return out
+
+
+def masked_moments(cells: np.ndarray, density: np.ndarray,
+                   mask: np.ndarray) -> tuple[float, float, float]:
+    """``(sum phi, sum phi x, sum phi y)`` over the cells where ``mask`` holds, in one pass and
+    without copying the cells out: the same floats as numpy's ``density[mask].sum()`` (numpy's
+    own sum of the chosen densities, gathered in order) and ``(cells[mask] * density[mask,
+    None]).sum(axis=0)`` (one running sum per axis, in cell order, as numpy reduces the
+    leading axis), which ``tests/test_coverage_control.py`` checks bit for bit. Lloyd
+    from beliefs takes one per UAV over the ROI's cells (n = 4000 in the city: 4000 masks of
+    10^5 cells a stage), where the copies and numpy's calls were most of its stage."""
+    c = np.ascontiguousarray(np.asarray(cells, dtype=float)[:, :2])
+    phi = np.ascontiguousarray(np.asarray(density, dtype=float))
+    chosen, lx, ly = _masked_moments_kernel(c, phi, np.ascontiguousarray(mask, dtype=np.bool_))
+    return float(chosen.sum()), lx, ly
+
+
+@njit(cache=True, nogil=True)
+def _masked_moments_kernel(cells, phi, mask):
+    """:func:`masked_moments` on contiguous ``[R, 2]``, ``[R]`` and ``[R]`` bool arrays: the
+    chosen densities in order, and the two first moments."""
+    k = 0
+    for r in range(mask.shape[0]):
+        if mask[r]:
+            k += 1
+    chosen = np.empty(k)
+    lx = 0.0
+    ly = 0.0
+    j = 0
+    for r in range(mask.shape[0]):
+        if mask[r]:
+            chosen[j] = phi[r]
+            lx += cells[r, 0] * phi[r]
+            ly += cells[r, 1] * phi[r]
+            j += 1
+    return chosen, lx, ly
 
 
 def _own_density(density: np.ndarray, owner: np.ndarray) -> np.ndarray:
