@@ -347,3 +347,35 @@ def test_belief_view_links_equal_the_loop_over_neighbour_lists():
         np.testing.assert_array_equal(view.links, want)
         np.testing.assert_array_equal(b.view(i, 4.0, np.zeros(3), np.zeros(3),
                                              np.flatnonzero(own)).links, want)
+
+
+@pytest.mark.parametrize("max_hops", [np.inf, 1, 2])
+def test_a_few_uavs_disk_hop_counts_equal_the_k_d_tree_search(max_hops):
+    """Oracle: the k-d tree and scipy's search (the path for more than _DISK_DENSE_MAX UAVs),
+    forced on the same positions. A local disk game's few members take the dense search: the
+    same entries, hop counts and k_max, over random clusters, lines (long routes), a pair at
+    exactly the radius (a link in both) and one just beyond it (a link in neither)."""
+    from cocogames.models import graph
+
+    rng = np.random.default_rng(8)
+    cases = [rng.normal(0.0, 60.0, (int(m), 3)) for m in rng.integers(1, 49, 60)]
+    cases += [np.column_stack([np.arange(m) * 55.0, np.zeros(m), np.full(m, 20.0)])
+              for m in (2, 9, 30)]
+    cases += [np.array([[0.0, 0.0, 20.0], [60.0, 0.0, 20.0], [120.0 + 1e-9, 0.0, 20.0]])]
+    forced = 0
+    for pos in cases:
+        few = disk_hop_counts(pos, 60.0, max_hops)
+        old = graph._DISK_DENSE_MAX
+        graph._DISK_DENSE_MAX = -1
+        try:
+            want = disk_hop_counts(pos, 60.0, max_hops)
+        finally:
+            graph._DISK_DENSE_MAX = old
+        for name in ("n", "k_max"):
+            assert getattr(few, name) == getattr(want, name)
+        for name in ("indptr", "indices", "hops"):
+            np.testing.assert_array_equal(getattr(few, name), getattr(want, name))
+        assert few.hops.dtype == want.hops.dtype and few.pred is None and want.pred is None
+        forced += 1
+    edge = disk_hop_counts(cases[-1], 60.0, max_hops).toarray()
+    assert edge[0, 1] == 1 and edge[1, 2] == np.inf and forced == len(cases)

@@ -479,12 +479,41 @@ def disk_hop_counts(uav_pos: np.ndarray, radius: float,
     """Hop counts (up to ``max_hops``) whose 1-hop pairs are exactly the UAVs within ``radius``
     metres (a k-d tree; sparse)."""
     pos = np.asarray(uav_pos, dtype=float)
+    if len(pos) <= _DISK_DENSE_MAX:
+        return _few_disk_hop_counts(pos, radius, max_hops)
     pairs = cKDTree(pos).query_pairs(radius * (1 + 1e-9) + 1e-9, output_type="ndarray")
     pairs = pairs.reshape(-1, 2)
     d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=-1)
     pairs = pairs[d <= radius]
     return HopCounts.from_links(LinkGraph.from_pairs(len(pos), pairs[:, 0], pairs[:, 1]),
                                 max_hops)
+
+
+#: up to this many UAVs (a local disk game's members), :func:`disk_hop_counts` searches the
+#: dense matrix: the k-d tree and scipy's sparse search cost about 0.6 ms to set up, most of a
+#: small game's (city n = 1000, disk: a quarter of the controller's time)
+_DISK_DENSE_MAX = 48
+
+
+def _few_disk_hop_counts(pos: np.ndarray, radius: float, max_hops: float) -> HopCounts:
+    """:func:`disk_hop_counts` of a few UAVs: the same pairs (the same norm of the same
+    differences, ``<= radius``) and breadth-first hop counts on the dense ``[m, m]`` graph."""
+    m = len(pos)
+    a, b = np.triu_indices(m, 1)
+    near = np.linalg.norm(pos[a] - pos[b], axis=-1) <= radius
+    link = np.zeros((m, m), dtype=bool)
+    link[a[near], b[near]] = link[b[near], a[near]] = True
+    hops = np.where(np.eye(m, dtype=bool), 0.0, np.inf)
+    reach = np.eye(m, dtype=bool)
+    k = 0
+    while k < max_hops:
+        k += 1
+        new = (reach.astype(np.int64) @ link > 0) & ~reach
+        if not new.any():
+            break
+        hops[new] = k
+        reach |= new
+    return HopCounts.from_dense(hops, max_hops)
 
 
 def graph_connectivity(links) -> tuple[int, float]:
