@@ -184,6 +184,16 @@ def _players(sc: Scenario) -> float:
     return float(min(n, 1.0 + math.pi * (reach / sc.swarm.spacing) ** 2))
 
 
+def _members(sc: Scenario) -> float:
+    """The members of one N_i that a stage's beliefs.parquet rows list: Lloyd's Voronoi
+    neighbours from beliefs, else the routing view's within k hops (the disk's within its
+    radius), as the local games have them (a centralized solve still scores over those)."""
+    n = float(sc.swarm.n_uavs)
+    if sc.controller == "lloyd" and sc.information.mode != "perfect":
+        return min(_VORONOI_NEIGHBOURS, n - 1.0)
+    return max(_players(sc.replace(game__solve="distributed")) - 1.0, 0.0)
+
+
 def _link_candidates(sc: Scenario) -> float:
     """UAVs of the start grid within the 5-sigma link cutoff of one (every UAV for a dense
     swarm): the network's entries per UAV."""
@@ -291,9 +301,7 @@ def estimate(sc: Scenario) -> Estimate:
     # --- peak memory
     # every stage's trajectory rows and beliefs.parquet rows (one per pair j in N_i), held in
     # the run and, at its end, once more in the result's frames
-    members = (_VORONOI_NEIGHBOURS if lloyd and not perfect
-               else max(P if game else _players(sc), 1.0) - 1.0)
-    rows = stages * (n + m), stages * n * min(members, n - 1.0)
+    rows = stages * (n + m), stages * n * _members(sc)
     history = (sum(_ROW_BYTES) * rows[0] + sum(_BELIEF_BYTES) * rows[1] + 2 * 24.0 * R
                + 300.0 * stages)
     network = _B_NET * n * cand
