@@ -551,6 +551,7 @@ def test_example_run_simulates(example_module):
     assert "avg_ue_rss_dbm" in metrics.columns and len(metrics) >= 2
 
 
+@pytest.mark.golden
 def test_lloyd_from_beliefs_gives_the_copying_centroids_floats(monkeypatch):
     """Oracle: the code path it replaced, in the same process. Lloyd from beliefs takes each
     UAV's mass and centroid from one pass over its mask (masked_moments); with the cells copied

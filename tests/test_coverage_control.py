@@ -312,6 +312,7 @@ def test_the_first_points_cell_is_voronoi_assigns_bit_for_bit():
     assert cc.voronoi_cell_of_first(cells, cases[0]).all()
 
 
+@pytest.mark.golden
 def test_masked_moments_are_numpys_floats_bit_for_bit():
     """Oracle: numpy itself. masked_moments gives exactly ``density[mask].sum()`` and
     ``(cells[mask] * density[mask, None]).sum(axis=0)`` (numpy's pairwise sum and its running
