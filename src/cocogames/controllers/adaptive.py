@@ -173,10 +173,7 @@ def _own_cell(cells: np.ndarray, points: np.ndarray) -> np.ndarray:
 def _centroid(cells: np.ndarray, phi: np.ndarray, area: float) -> tuple[float, np.ndarray]:
     """Mass (m²) and centroid (``[2]`` m, NaN when the mass is 0) of cells under density
     ``phi``."""
-    M = float(phi.sum() * area)
-    L = (cells * phi[:, None]).sum(axis=0) * area
-    C = L / M if M > 0 else np.full(2, np.nan)
-    return M, C
+    return _mass_and_centroid(phi.sum(), (cells * phi[:, None]).sum(axis=0), area)
 
 
 def _masked_centroid(cells: np.ndarray, phi: np.ndarray, mask: np.ndarray,
@@ -184,8 +181,14 @@ def _masked_centroid(cells: np.ndarray, phi: np.ndarray, mask: np.ndarray,
     """:func:`_centroid` of the cells where ``mask`` holds, to the same floats, without
     copying them out (:func:`~cocogames.models.coverage_control.masked_moments`)."""
     total, lx, ly = cc.masked_moments(cells, phi, mask)
+    return _mass_and_centroid(total, np.array([lx, ly]), area)
+
+
+def _mass_and_centroid(total: float, first: np.ndarray, area: float) -> tuple[float, np.ndarray]:
+    """Mass ``total * area`` and centroid ``first * area / mass`` (NaN when the mass is 0) from
+    the sums of the density and of the density-weighted positions over the cells."""
     M = float(total * area)
-    L = np.array([lx, ly]) * area
+    L = first * area
     C = L / M if M > 0 else np.full(2, np.nan)
     return M, C
 

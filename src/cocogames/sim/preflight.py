@@ -173,10 +173,17 @@ def _roi_cells(sc: Scenario) -> tuple[float, float]:
 
 
 def _players(sc: Scenario) -> float:
-    """Members of one local game: the start grid's UAVs within k link ranges (or the disk)."""
-    n = sc.swarm.n_uavs
+    """Members of one local game: the start grid's UAVs within k link ranges (or the disk);
+    every UAV for a centralized solve."""
     if sc.game.solve == "centralized":
-        return float(n)
+        return float(sc.swarm.n_uavs)
+    return _neighbourhood(sc)
+
+
+def _neighbourhood(sc: Scenario) -> float:
+    """The start grid's UAVs within k link ranges of one (within the disk's radius), itself
+    included: a UAV's N_i and its game, where the game is not centralized."""
+    n = sc.swarm.n_uavs
     if sc.controller == "disk":
         reach = sc.disk.radius
     else:
@@ -191,7 +198,7 @@ def _members(sc: Scenario) -> float:
     n = float(sc.swarm.n_uavs)
     if sc.controller == "lloyd" and sc.information.mode != "perfect":
         return min(_VORONOI_NEIGHBOURS, n - 1.0)
-    return max(_players(sc.replace(game__solve="distributed")) - 1.0, 0.0)
+    return max(_neighbourhood(sc) - 1.0, 0.0)
 
 
 def _link_candidates(sc: Scenario) -> float:
@@ -221,6 +228,8 @@ def estimate(sc: Scenario) -> Estimate:
     R, box = _roi_cells(sc)
     game = sc.controller in ("coco", "disk")
     adaptive = sc.controller == "adaptive"
+    lloyd = sc.controller == "lloyd"
+    perfect = sc.information.mode == "perfect"
     P = _players(sc) if game else min(n, float(sc.game.hop_limit) * 8)
     expected = sc.game.coverage == "expected"
     sweeps = min(float(sc.game.max_sweeps), 3.0 + P / 50.0)
@@ -260,8 +269,6 @@ def estimate(sc: Scenario) -> Estimate:
                                              else 0.0))
     if adaptive:
         t_steps += steps * _C_ADAPT * (n * R + n * basis * basis / 10)
-    lloyd = sc.controller == "lloyd"
-    perfect = sc.information.mode == "perfect"
     if lloyd:  # its cells: every UAV's own pass from beliefs, or one [R, n] assignment
         t_game = n * _C_ASSIGN * R if perfect else n * (_C_LLOYD[0] + _C_LLOYD[1] * R)
     stage = t_game + t_net + t_metric + t_steps + _C_STAGE
