@@ -90,6 +90,8 @@ def movement(folder: Path) -> dict:
     horizontal), ``first_reach_t`` (the first stage at which any UAV has an ROI cell in reach)
     and ``first_move_t`` (the first stage at which any UAV flies faster than 0.5 m/s); None
     where there is none."""
+    from scipy.spatial import cKDTree
+
     from cocogames.config.scenario import load_scenario
     from cocogames.world.ues import roi_of
     sc = load_scenario(folder / "config.toml")
@@ -103,7 +105,11 @@ def movement(folder: Path) -> dict:
             out["first_move_t"] = t
         if out["first_reach_t"] is None:  # the ROI is rebuilt only until a UAV reaches it
             cells = roi_of(sc, ue).cells_3d(sc.ues.height)
-            near = np.array([(((cells - p) ** 2).sum(axis=1) <= h2).any() for p in uav])
+            # the cells a k-d tree finds within a hair more than the horizon, then the same
+            # test as over every cell on those (n = 4000: 4000 UAVs and 10^5 cells a stage)
+            close = cKDTree(cells).query_ball_point(uav, r=np.sqrt(h2) * (1 + 1e-9) + 1e-9)
+            near = np.array([len(c) > 0 and bool((((cells[c] - p) ** 2).sum(axis=1) <= h2).any())
+                             for p, c in zip(uav, close)])
             if k == 0:
                 out["in_reach"] = near
             if near.any():
